@@ -1,0 +1,10 @@
+"""hiercpg: hierarchical CPG locomotion (spinal + descending policies) on MuJoCo Warp and rsl_rl."""
+
+from pathlib import Path
+
+__version__ = "0.1.0"
+
+ROOT_DIR = Path(__file__).resolve().parent.parent
+RESOURCES_DIR = ROOT_DIR / "resources"
+LOGS_DIR = ROOT_DIR / "logs"
+A1_XML = RESOURCES_DIR / "a1" / "a1.xml"

@@ -1,0 +1,54 @@
+"""Command-line handling shared by train.py, play.py and the hiercpg.* tools.
+
+Bad input ends with one line on stderr and exit code 2, before anything is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import NoReturn
+
+
+class UsageError(Exception):
+    """Bad user input; reported as one line, exit code 2."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with a one-line error (no usage dump) and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        fail(f"{self.prog}: {message}")
+
+
+def fail(message: str) -> NoReturn:
+    """Print one line to stderr and exit with code 2."""
+    print(f"error: {message}".replace("\n", " "), file=sys.stderr)
+    raise SystemExit(2)
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1 (got {value})")
+    return value
+
+
+def add_legged_gym_args(parser: argparse.ArgumentParser) -> None:
+    """legged_gym's flags: --task --num_envs --seed --max_iterations --resume --load_run --checkpoint ..."""
+    parser.add_argument("--task", default="a1_spinal", help="registered task name")
+    parser.add_argument("--num_envs", type=positive_int, help="parallel environments")
+    parser.add_argument("--seed", type=int, help="random seed")
+    parser.add_argument("--max_iterations", type=positive_int, help="PPO iterations")
+    parser.add_argument("--resume", action="store_true", help="resume from a checkpoint of an earlier run")
+    parser.add_argument("--load_run", help="run folder to resume/play from (default: the newest)")
+    parser.add_argument("--checkpoint", help="model_<N>.pt number, or a path to a checkpoint file")
+    parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
+    parser.add_argument("--headless", action="store_true", help="accepted for legged_gym compatibility; "
+                        "hiercpg never opens a window while training")
+    parser.add_argument("--run_name", default="", help="suffix of the run folder")
+    parser.add_argument("--experiment_name", help="folder under logs/ (default: the task's)")

@@ -1,0 +1,1 @@
+"""Environments: the base legged env, its configuration, and the A1 tasks."""

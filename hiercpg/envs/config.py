@@ -1,0 +1,103 @@
+"""Environment configuration: frozen dataclasses, one section per concern.
+
+A task is a function returning an EnvCfg; derive variants with dataclasses.replace. Nothing mutates
+a config after construction (the env keeps derived values, such as dt, as its own attributes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from hiercpg.cpg import CpgCfg, PdGains
+from hiercpg.envs import observations as obs
+from hiercpg.envs import rewards as rew
+from hiercpg.sim import SimulationCfg
+from hiercpg.terrain import FlatTerrainCfg
+
+
+@dataclass(frozen=True)
+class CommandCfg:
+    """Velocity commands in the body frame, resampled at reset and every resampling_time_s."""
+
+    vx_range: tuple[float, float] = (0.5, 2.0)
+    vy_range: tuple[float, float] = (0.0, 0.0)
+    yaw_rate_range: tuple[float, float] = (0.0, 0.0)
+    resampling_time_s: float = 10.0
+
+
+@dataclass(frozen=True)
+class InitStateCfg:
+    """Randomised start: uniform noise of the given half-widths around the nominal stance."""
+
+    base_height: float = 0.32
+    """Trunk height above the terrain at reset [m] (nominal stance: body_height + foot radius)."""
+    xy_range: float = 0.5
+    yaw_range: float = 0.0
+    roll_pitch_range: float = 0.05
+    joint_pos_range: float = 0.1
+    base_lin_vel_range: float = 0.2
+    base_ang_vel_range: float = 0.2
+
+
+@dataclass(frozen=True)
+class TerminationCfg:
+    """Falls end an episode: trunk contact, tilt beyond max_tilt, or the trunk too low."""
+
+    trunk_contact: bool = True
+    max_tilt: float = 1.0
+    """|roll| or |pitch| above this [rad] is a fall."""
+    min_base_height: float = 0.15
+    """Trunk height above the terrain below it [m]."""
+
+
+@dataclass(frozen=True)
+class ObservationCfg:
+    """Policy observation terms; the critic sees the same terms without noise."""
+
+    terms: tuple[obs.ObsTerm, ...] = obs.SPINAL_TERMS
+    add_noise: bool = True
+    clip: float = 100.0
+
+
+SPINAL_REWARDS: tuple[rew.RewardTerm, ...] = (
+    rew.RewardTerm("linear_velocity", rew.linear_velocity, 10.0),
+    rew.RewardTerm("orientation", rew.orientation, 20.0),
+    rew.RewardTerm("orientation_yaw", rew.orientation_yaw, 30.0),
+    rew.RewardTerm("power", rew.power, 0.01),
+    rew.RewardTerm("locomotion_distance", rew.locomotion_distance, 800.0),
+    rew.RewardTerm("feet_contact_forces", rew.feet_contact_forces, 0.1),
+)
+"""Table I, phase 1 (weights in units of dt)."""
+
+
+@dataclass(frozen=True)
+class RewardCfg:
+    """Explicit reward terms (name, function, weight in units of dt) and their shared constants."""
+
+    terms: tuple[rew.RewardTerm, ...] = SPINAL_REWARDS
+    params: rew.RewardParams = field(default_factory=rew.RewardParams)
+    contact_force_threshold: float = 1.0
+    """A foot is in contact when its net contact force exceeds this [N]."""
+
+
+@dataclass(frozen=True)
+class EnvCfg:
+    """Everything a LeggedEnv needs; tasks return instances of this (or of a subclass)."""
+
+    num_envs: int = 4096
+    episode_length_s: float = 20.0
+    physics_dt: float = 0.001
+    """1 kHz PD and CPG integration."""
+    decimation: int = 10
+    """Physics substeps per policy step: 100 Hz policy."""
+    robot_xml: str = "a1/a1.xml"
+    """Robot MJCF, relative to resources/."""
+    sim: SimulationCfg = field(default_factory=SimulationCfg)
+    cpg: CpgCfg = field(default_factory=CpgCfg)
+    pd: PdGains = field(default_factory=PdGains)
+    commands: CommandCfg = field(default_factory=CommandCfg)
+    init_state: InitStateCfg = field(default_factory=InitStateCfg)
+    terminations: TerminationCfg = field(default_factory=TerminationCfg)
+    observations: ObservationCfg = field(default_factory=ObservationCfg)
+    rewards: RewardCfg = field(default_factory=RewardCfg)
+    terrain: FlatTerrainCfg = field(default_factory=FlatTerrainCfg)

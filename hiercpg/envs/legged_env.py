@@ -1,0 +1,253 @@
+"""The base legged environment: rsl_rl's VecEnv over a batched MuJoCo Warp simulation.
+
+One policy step reads top to bottom in `step`: apply the action, replay the captured decimation loop
+(CPG -> IK -> PD -> mujoco_warp.step, 10 times), refresh the RobotState, then terminations, rewards,
+resets and observations. Tasks change behaviour through their EnvCfg, and phase 2 overrides the
+action path (`_apply_actions`) and the observation groups.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from hiercpg import RESOURCES_DIR
+from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, LEG_SIDES, CentralPatternGenerator, inverse_kinematics
+from hiercpg.envs.config import EnvCfg
+from hiercpg.envs.observations import ObservationLayout
+from hiercpg.envs.state import RobotState
+from hiercpg.math import quat_from_euler, quat_rotate_inverse, quat_to_euler, wrap_to_pi, yaw_rotate
+from hiercpg.sim import Simulation
+from hiercpg.terrain import FlatTerrain
+
+
+class LeggedEnv(VecEnv):
+    """A1 with a CPG spinal controller; actions are the spinal CPG parameters (mu, nu) of 4 legs."""
+
+    num_actions = 8
+
+    def __init__(self, cfg: EnvCfg, device: str) -> None:
+        if cfg.num_envs < 1:
+            raise ValueError(f"num_envs must be at least 1 (got {cfg.num_envs})")
+        self.cfg = cfg
+        self.device = device
+        self.num_envs = cfg.num_envs
+        self.dt = cfg.physics_dt * cfg.decimation
+        self.max_episode_length = math.ceil(cfg.episode_length_s / self.dt)
+        self._resample_interval = max(1, round(cfg.commands.resampling_time_s / self.dt))
+
+        self.terrain = self._make_terrain()
+        self.sim = Simulation(self._build_model(), self.num_envs, device, cfg.sim)
+        self._check_joint_order()
+        self.cpg = CentralPatternGenerator(self.num_envs, cfg.cpg, cfg.pd, cfg.physics_dt, cfg.decimation, device)
+        self.default_joint_pos = self._nominal_joint_pos()
+        self._foot_force_cols = [self.sim.sensor_slice(f"{leg}_foot_force") for leg in LEG_NAMES]
+        self._trunk_contact_col = self.sim.sensor_slice("trunk_contact").start
+
+        n = self.num_envs
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=device)
+        self.commands = torch.zeros(n, 3, device=device)
+        self.spinal_action = torch.zeros(n, 8, device=device)
+        self.descending_action = torch.zeros(n, 8, device=device)
+        self.heading_target = torch.zeros(n, device=device)
+        self.last_base_pos_w = torch.zeros(n, 3, device=device)
+        self.reward_terms = [(t.name, t.function, t.weight * self.dt) for t in cfg.rewards.terms if t.weight != 0.0]
+        self.episode_sums = {name: torch.zeros(n, device=device) for name, _, _ in self.reward_terms}
+        self.extras: dict = {}
+
+        self.sim.set_substeps(lambda: self.cpg.substep(self.sim.data.qpos, self.sim.data.qvel, self.sim.data.ctrl),
+                              cfg.decimation)
+        self.reset_idx(torch.arange(n, device=device))
+        self.state = self._refresh_state()
+        self.obs_layout = ObservationLayout(cfg.observations.terms, self.state)
+        self.num_obs = self.obs_layout.size
+        self._obs = self._compute_observations()
+
+    # ----------------------------------------------------------------------------------------- setup
+    def _make_terrain(self) -> FlatTerrain:
+        return FlatTerrain(self.cfg.terrain, self.num_envs, self.device)
+
+    def _build_model(self) -> mujoco.MjModel:
+        spec = mujoco.MjSpec.from_file(str(RESOURCES_DIR / self.cfg.robot_xml))
+        spec.option.timestep = self.cfg.physics_dt
+        self.terrain.add_to_spec(spec)
+        return spec.compile()
+
+    def _check_joint_order(self) -> None:
+        model = self.sim.mj_model
+        names = tuple(model.joint(i).name for i in range(1, model.njnt))
+        if names != JOINT_NAMES or model.nu != len(JOINT_NAMES) or model.nq != 7 + len(JOINT_NAMES):
+            raise ValueError(f"the robot model must have a free joint then joints {JOINT_NAMES}; found {names}")
+
+    def _nominal_joint_pos(self) -> torch.Tensor:
+        """Joint angles that put every foot at (0, side * l1, -h) in its hip frame (r = 1, theta = 0)."""
+        params = self.cpg.params
+        feet = torch.tensor([[[0.0, side * params.hip_offset, -params.body_height] for side in LEG_SIDES]])
+        return inverse_kinematics(feet.to(self.device), params).reshape(12)
+
+    # ------------------------------------------------------------------------------------ VecEnv API
+    def get_observations(self) -> TensorDict:
+        """Current observation groups: 'policy' (noisy) and 'critic' (noise-free)."""
+        return self._obs
+
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        """Advance one policy step (decimation physics steps)."""
+        self._apply_actions(actions.clamp(-1.0, 1.0))
+        self.cpg.begin_policy_step()
+        self.sim.step()
+        self.episode_length_buf += 1
+        self.state = self._refresh_state()
+
+        invalid = self._invalid_worlds()
+        terminated = self._check_terminations() | invalid
+        time_outs = self.episode_length_buf >= self.max_episode_length
+        rewards = torch.where(invalid, 0.0, self._compute_rewards())
+
+        self.extras = {"time_outs": time_outs, "log": {"Sim/invalid_worlds_per_step": invalid.sum().float()}}
+        env_ids = (terminated | time_outs).nonzero().flatten()
+        if env_ids.numel() > 0:
+            self._log_episodes(env_ids)
+            self.reset_idx(env_ids)
+            self.state = self._refresh_state()
+        self._resample_commands_due()
+        self.last_base_pos_w[:] = self.state.base_pos_w
+        self._obs = self._compute_observations()
+        return self._obs, rewards, terminated | time_outs, self.extras
+
+    # ---------------------------------------------------------------------------------- step pieces
+    def _apply_actions(self, actions: torch.Tensor) -> None:
+        self.spinal_action[:] = actions
+        self.cpg.set_spinal_action(actions)
+
+    def _refresh_state(self) -> RobotState:
+        sim = self.sim
+        quat = sim.qpos[:, 3:7]
+        euler = quat_to_euler(quat)
+        euler[:, 2] = wrap_to_pi(euler[:, 2] - self.heading_target)
+        base_pos = sim.qpos[:, 0:3]
+        displacement = base_pos - self.last_base_pos_w
+        displacement_b = torch.cat([yaw_rotate(-euler[:, 2] - self.heading_target, displacement[:, :2]),
+                                    displacement[:, 2:]], dim=1)
+        # The contact sensor reports the force the foot exerts on the terrain; negate for the force on the foot.
+        forces = -torch.stack([sim.sensordata[:, cols.start + 1:cols.stop] for cols in self._foot_force_cols], dim=1)
+        gravity = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
+        return RobotState(
+            base_pos_w=base_pos,
+            base_quat_w=quat,
+            base_lin_vel_b=quat_rotate_inverse(quat, sim.qvel[:, 0:3]),
+            base_ang_vel_b=sim.qvel[:, 3:6],
+            projected_gravity_b=quat_rotate_inverse(quat, gravity),
+            base_euler=euler,
+            base_displacement_b=displacement_b,
+            joint_pos=sim.qpos[:, 7:],
+            joint_vel=sim.qvel[:, 6:],
+            default_joint_pos=self.default_joint_pos,
+            foot_forces_w=forces,
+            foot_contact=torch.linalg.vector_norm(forces, dim=2) > self.cfg.rewards.contact_force_threshold,
+            trunk_contact=sim.sensordata[:, self._trunk_contact_col] > 0,
+            power=self.cpg.power.sum(dim=1),
+            commands=self.commands,
+            cpg_r=self.cpg.r,
+            cpg_r_dot=self.cpg.r_dot,
+            cpg_theta=self.cpg.theta,
+            cpg_theta_dot=self.cpg.nu,
+            spinal_action=self.spinal_action,
+            descending_action=self.descending_action,
+            height_map=self._height_map(),
+            dt=self.dt,
+        )
+
+    def _height_map(self) -> torch.Tensor:
+        return torch.zeros(self.num_envs, 0, device=self.device)
+
+    def _invalid_worlds(self) -> torch.Tensor:
+        """Worlds whose state went non-finite or whose MJWarp buffers overflowed; they are reset."""
+        finite = torch.isfinite(self.sim.qpos).all(dim=1) & torch.isfinite(self.sim.qvel).all(dim=1)
+        return ~finite | (self.sim.overflow_worlds() != 0)
+
+    def _check_terminations(self) -> torch.Tensor:
+        cfg = self.cfg.terminations
+        s = self.state
+        tilted = (s.base_euler[:, :2].abs() > cfg.max_tilt).any(dim=1)
+        ground = self.terrain.heights(s.base_pos_w[:, :2])
+        low = s.base_pos_w[:, 2] - ground < cfg.min_base_height
+        fallen = tilted | low
+        if cfg.trunk_contact:
+            fallen |= s.trunk_contact
+        return fallen
+
+    def _compute_rewards(self) -> torch.Tensor:
+        total = torch.zeros(self.num_envs, device=self.device)
+        for name, function, weight in self.reward_terms:
+            value = function(self.state, self.cfg.rewards.params) * weight
+            self.episode_sums[name] += value
+            total += value
+        return total
+
+    def _compute_observations(self) -> TensorDict:
+        clean = self.obs_layout.compute(self.state)
+        noisy = clean
+        if self.cfg.observations.add_noise:
+            noisy = clean + (2.0 * torch.rand_like(clean) - 1.0) * self.obs_layout.noise_vec
+        clip = self.cfg.observations.clip
+        return TensorDict(
+            {"policy": noisy.clamp(-clip, clip), "critic": clean.clamp(-clip, clip)},
+            batch_size=[self.num_envs],
+            device=self.device,
+        )
+
+    # ---------------------------------------------------------------------------------------- resets
+    def reset_idx(self, env_ids: torch.Tensor) -> None:
+        """Reset the given envs to a randomised nominal stance with fresh commands."""
+        cfg = self.cfg.init_state
+        n = len(env_ids)
+        sim = self.sim
+        sim.reset(env_ids)
+
+        def noise(*shape: int) -> torch.Tensor:
+            return 2.0 * torch.rand(n, *shape, device=self.device) - 1.0
+
+        xy = self.terrain.env_origins_w[env_ids, :2] + cfg.xy_range * noise(2)
+        z = self.terrain.heights(xy) + cfg.base_height
+        yaw = cfg.yaw_range * noise()
+        quat = quat_from_euler(cfg.roll_pitch_range * noise(), cfg.roll_pitch_range * noise(), yaw)
+        sim.qpos[env_ids] = torch.cat(
+            [xy, z.unsqueeze(1), quat, self.default_joint_pos + cfg.joint_pos_range * noise(12)], dim=1
+        )
+        sim.qvel[env_ids] = torch.cat(
+            [cfg.base_lin_vel_range * noise(3), cfg.base_ang_vel_range * noise(3), torch.zeros(n, 12, device=self.device)],
+            dim=1,
+        )
+        self.cpg.reset(env_ids)
+        self.heading_target[env_ids] = yaw
+        self.last_base_pos_w[env_ids] = sim.qpos[env_ids, 0:3]
+        self.spinal_action[env_ids] = 0.0
+        self.descending_action[env_ids] = 0.0
+        self.episode_length_buf[env_ids] = 0
+        self._resample_commands(env_ids)
+
+    def _sample_commands(self, count: int) -> torch.Tensor:
+        cfg = self.cfg.commands
+        ranges = torch.tensor([cfg.vx_range, cfg.vy_range, cfg.yaw_rate_range], device=self.device)
+        return ranges[:, 0] + torch.rand(count, 3, device=self.device) * (ranges[:, 1] - ranges[:, 0])
+
+    def _resample_commands(self, env_ids: torch.Tensor) -> None:
+        self.commands[env_ids] = self._sample_commands(len(env_ids))
+
+    def _resample_commands_due(self) -> None:
+        """New commands for the envs that crossed a resampling interval (no host sync)."""
+        due = (self.episode_length_buf % self._resample_interval == 0) & (self.episode_length_buf > 0)
+        self.commands[:] = torch.where(due.unsqueeze(1), self._sample_commands(self.num_envs), self.commands)
+
+    def _log_episodes(self, env_ids: torch.Tensor) -> None:
+        log = self.extras["log"]
+        for name, sums in self.episode_sums.items():
+            log[f"Episode_Reward/{name}"] = sums[env_ids].mean() / self.cfg.episode_length_s
+            sums[env_ids] = 0.0
+        timed_out = self.extras["time_outs"][env_ids]
+        log["Episode_Termination/fall"] = (~timed_out).float().mean()
+        log["Episode_Termination/time_out"] = timed_out.float().mean()

@@ -1,0 +1,127 @@
+"""Observation terms: each a pure function of a RobotState with its scale and noise.
+
+Tasks list the terms in order; the env derives the observation size and the noise vector from the
+same list, so nothing is counted by hand.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import torch
+
+from hiercpg.envs.state import RobotState
+
+ObsFn = Callable[[RobotState], torch.Tensor]
+
+
+@dataclass(frozen=True)
+class ObsTerm:
+    """One observation term: name, function, scale and uniform noise amplitude (before scaling)."""
+
+    name: str
+    function: ObsFn
+    scale: float = 1.0
+    noise: float = 0.0
+    group: str = "proprio"
+    """Sensor group ("imu", "joints", "cpg", "command", "contacts", "vision", ...), used by delay experiments."""
+
+
+def cpg_amplitude(s: RobotState) -> torch.Tensor:
+    return s.cpg_r
+
+
+def cpg_amplitude_rate(s: RobotState) -> torch.Tensor:
+    return s.cpg_r_dot
+
+
+def cpg_phase(s: RobotState) -> torch.Tensor:
+    return s.cpg_theta
+
+
+def cpg_phase_rate(s: RobotState) -> torch.Tensor:
+    return s.cpg_theta_dot
+
+
+def spinal_action(s: RobotState) -> torch.Tensor:
+    return s.spinal_action
+
+
+def velocity_command(s: RobotState) -> torch.Tensor:
+    return s.commands
+
+
+def foot_contact(s: RobotState) -> torch.Tensor:
+    return s.foot_contact.float()
+
+
+def projected_gravity(s: RobotState) -> torch.Tensor:
+    return s.projected_gravity_b
+
+
+def base_lin_vel(s: RobotState) -> torch.Tensor:
+    return s.base_lin_vel_b
+
+
+def base_ang_vel(s: RobotState) -> torch.Tensor:
+    return s.base_ang_vel_b
+
+
+def joint_pos(s: RobotState) -> torch.Tensor:
+    return s.joint_pos - s.default_joint_pos
+
+
+def joint_vel(s: RobotState) -> torch.Tensor:
+    return s.joint_vel
+
+
+def height_map(s: RobotState) -> torch.Tensor:
+    return s.height_map
+
+
+def base_height_over_map(s: RobotState) -> torch.Tensor:
+    """legged_gym's height scan: trunk height - 0.5 - terrain height, clipped to [-1, 1]."""
+    return (s.base_pos_w[:, 2:3] - 0.5 - s.height_map).clamp(-1.0, 1.0)
+
+
+# The spinal observation of Section III-A-2, in the paper's order.
+SPINAL_TERMS: tuple[ObsTerm, ...] = (
+    ObsTerm("cpg_r", cpg_amplitude, group="cpg"),
+    ObsTerm("cpg_r_dot", cpg_amplitude_rate, scale=1.0 / 30.0, group="cpg"),
+    ObsTerm("cpg_theta", cpg_phase, scale=1.0 / torch.pi, group="cpg"),
+    ObsTerm("cpg_theta_dot", cpg_phase_rate, scale=1.0 / 30.0, group="cpg"),
+    ObsTerm("last_action", spinal_action, group="action"),
+    ObsTerm("command", velocity_command, scale=2.0, group="command"),
+    ObsTerm("foot_contact", foot_contact, group="contacts"),
+    ObsTerm("projected_gravity", projected_gravity, noise=0.05, group="imu"),
+    ObsTerm("base_lin_vel", base_lin_vel, scale=2.0, noise=0.1, group="imu"),
+    ObsTerm("base_ang_vel", base_ang_vel, scale=0.25, noise=0.2, group="imu"),
+    ObsTerm("joint_pos", joint_pos, noise=0.01, group="joints"),
+    ObsTerm("joint_vel", joint_vel, scale=0.05, noise=1.5, group="joints"),
+)
+
+
+class ObservationLayout:
+    """Sizes, slices and noise vector of an ordered term list, derived by evaluating the terms once."""
+
+    def __init__(self, terms: Sequence[ObsTerm], state: RobotState) -> None:
+        self.terms = tuple(terms)
+        self.slices: dict[str, slice] = {}
+        noise = []
+        start = 0
+        for term in self.terms:
+            width = term.function(state).shape[1]
+            self.slices[term.name] = slice(start, start + width)
+            noise.append(torch.full((width,), term.noise * term.scale))
+            start += width
+        self.size = start
+        self.noise_vec = torch.cat(noise).to(state.base_pos_w.device)
+
+    def compute(self, state: RobotState) -> torch.Tensor:
+        """(N, size) scaled, noise-free observation."""
+        return torch.cat([term.function(state) * term.scale for term in self.terms], dim=1)
+
+    def group_columns(self, group: str) -> list[int]:
+        """Columns belonging to terms of a sensor group."""
+        return [c for t in self.terms if t.group == group for c in range(self.slices[t.name].start, self.slices[t.name].stop)]

@@ -1,0 +1,97 @@
+"""Reward terms of the paper's Table I, each a pure function of a RobotState.
+
+Tasks list the terms they use explicitly as RewardTerm(name, function, weight); weights are given in
+units of the policy dt ("10 dt" is weight 10) and the env multiplies them by dt once, at construction.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import torch
+
+from hiercpg.envs.state import RobotState
+
+
+@dataclass(frozen=True)
+class RewardParams:
+    """Constants shared by the reward terms."""
+
+    tracking_sigma: float = 0.25
+    """sigma of the squared exponential phi(x) = exp(-|x|^2 / sigma)."""
+    max_contact_force: float = 180.0
+    """F_max [N] of the feet-contact-force penalty."""
+    stumble_ratio: float = 5.0
+    """A foot stumbles when |F_xy| > ratio * |F_z|."""
+    vertical_surface_ratio: float = 1.0
+    """A foot touches a vertical surface when |F_xy| > ratio * |F_z| (the force is mostly horizontal)."""
+
+
+RewardFn = Callable[[RobotState, RewardParams], torch.Tensor]
+
+
+@dataclass(frozen=True)
+class RewardTerm:
+    """One reward term: its log name, function and weight (in units of dt)."""
+
+    name: str
+    function: RewardFn
+    weight: float
+
+
+def linear_velocity(s: RobotState, p: RewardParams) -> torch.Tensor:
+    """phi(v_cmd,xy - v_b,xy): tracking of the commanded planar velocity."""
+    error = torch.sum(torch.square(s.commands[:, :2] - s.base_lin_vel_b[:, :2]), dim=1)
+    return torch.exp(-error / p.tracking_sigma)
+
+
+def orientation(s: RobotState, p: RewardParams) -> torch.Tensor:
+    """-(roll^2 + pitch^2)."""
+    return -torch.sum(torch.square(s.base_euler[:, :2]), dim=1)
+
+
+def orientation_yaw(s: RobotState, p: RewardParams) -> torch.Tensor:
+    """-(heading error)^2, the heading target being the yaw at the episode's start."""
+    return -torch.square(s.base_euler[:, 2])
+
+
+def power(s: RobotState, p: RewardParams) -> torch.Tensor:
+    """-sum_j |tau_j * qdot_j| (mean over the substeps of the policy step)."""
+    return -s.power
+
+
+def locomotion_distance(s: RobotState, p: RewardParams) -> torch.Tensor:
+    """min(progress along the commanded direction, |v_cmd| dt) [m]."""
+    cmd_xy = s.commands[:, :2]
+    speed = torch.linalg.vector_norm(cmd_xy, dim=1)
+    direction = cmd_xy / speed.clamp(min=1e-6).unsqueeze(1)
+    progress = torch.sum(s.base_displacement_b[:, :2] * direction, dim=1)
+    return torch.minimum(progress, speed * s.dt)
+
+
+def feet_contact_forces(s: RobotState, p: RewardParams) -> torch.Tensor:
+    """-sum_i max(|F_i| - F_max, 0) [N]."""
+    excess = torch.linalg.vector_norm(s.foot_forces_w, dim=2) - p.max_contact_force
+    return -torch.sum(excess.clamp(min=0.0), dim=1)
+
+
+def _horizontal_over_vertical(s: RobotState, ratio: float) -> torch.Tensor:
+    forces = s.foot_forces_w
+    return torch.linalg.vector_norm(forces[..., :2], dim=2) > ratio * forces[..., 2].abs()
+
+
+def feet_stumble(s: RobotState, p: RewardParams) -> torch.Tensor:
+    """-any_i(|F_xy,i| > 5 |F_z,i|): a foot pushed sideways into an edge or riser."""
+    return -_horizontal_over_vertical(s, p.stumble_ratio).any(dim=1).float()
+
+
+def descending_action(s: RobotState, p: RewardParams) -> torch.Tensor:
+    """-|a_desc|^2."""
+    return -torch.sum(torch.square(s.descending_action), dim=1)
+
+
+def feet_vertical_surface(s: RobotState, p: RewardParams) -> torch.Tensor:
+    """-(number of feet in contact whose contact force is mostly horizontal, i.e. touching a riser or wall)."""
+    touching = _horizontal_over_vertical(s, p.vertical_surface_ratio) & s.foot_contact
+    return -touching.sum(dim=1).float()

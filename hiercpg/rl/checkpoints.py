@@ -1,0 +1,91 @@
+"""Checkpoint files: atomic writes, safe loads (no code runs on load), and legged_gym-style lookup."""
+
+from __future__ import annotations
+
+import os
+import pickle
+import re
+import tempfile
+from pathlib import Path
+
+import torch
+
+
+class CheckpointError(ValueError):
+    """A checkpoint is missing, unsafe, corrupt or made for another task."""
+
+
+def save_atomic(obj: dict, path: str | Path) -> None:
+    """torch.save to a temporary file in the same folder, then rename: a crash never leaves half a file."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def load_safe(path: str | Path, map_location: str = "cpu") -> dict:
+    """Load a checkpoint with torch.load(weights_only=True): tensors and plain containers only.
+
+    A file that would need arbitrary unpickling (and could therefore run code) is refused.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint '{path}' does not exist")
+    try:
+        data = torch.load(path, map_location=map_location, weights_only=True)
+    except pickle.UnpicklingError as error:
+        first_line = str(error).strip().splitlines()[0] if str(error).strip() else "unsafe content"
+        raise CheckpointError(f"refusing to load '{path}': not a plain-tensor checkpoint ({first_line})") from None
+    except Exception as error:  # corrupt zip, truncated file, wrong format
+        raise CheckpointError(f"cannot read checkpoint '{path}': {type(error).__name__}: {error}") from None
+    if not isinstance(data, dict) or "actor_state_dict" not in data:
+        raise CheckpointError(f"'{path}' is not a hiercpg/rsl_rl checkpoint (no actor_state_dict)")
+    return data
+
+
+def check_compatible(data: dict, path: str | Path, task: str, num_obs: int, num_actions: int) -> None:
+    """Raise CheckpointError unless the checkpoint was made for this task's observation/action sizes."""
+    info = data.get("infos") or {}
+    saved_task = info.get("task")
+    if saved_task is not None and saved_task != task:
+        raise CheckpointError(f"checkpoint '{path}' is for task '{saved_task}', not '{task}'")
+    weights = [v for k, v in data["actor_state_dict"].items() if k.startswith("mlp.") and k.endswith(".weight")]
+    if not weights:
+        raise CheckpointError(f"checkpoint '{path}' has no MLP actor weights")
+    saved_obs, saved_act = weights[0].shape[1], weights[-1].shape[0]
+    if saved_obs != num_obs or saved_act != num_actions:
+        raise CheckpointError(
+            f"checkpoint '{path}' has observation/action sizes {saved_obs}/{saved_act}; "
+            f"task '{task}' needs {num_obs}/{num_actions}"
+        )
+
+
+_MODEL_RE = re.compile(r"^model_(\d+)\.pt$")
+
+
+def find_checkpoint(log_root: Path, load_run: str | None, checkpoint: int | None) -> Path:
+    """legged_gym's lookup: run folder (default: the newest), then model_<N>.pt (default: the highest N)."""
+    if not log_root.is_dir():
+        raise CheckpointError(f"no runs under '{log_root}' to resume from")
+    runs = sorted(p for p in log_root.iterdir() if p.is_dir())
+    if not runs:
+        raise CheckpointError(f"no runs under '{log_root}' to resume from")
+    if load_run in (None, "-1"):
+        run = runs[-1]
+    else:
+        run = log_root / load_run
+        if not run.is_dir():
+            raise CheckpointError(f"run '{load_run}' not found under '{log_root}'")
+    models = {int(m.group(1)): p for p in run.iterdir() if (m := _MODEL_RE.match(p.name))}
+    if not models:
+        raise CheckpointError(f"run '{run}' holds no model_<N>.pt checkpoints")
+    if checkpoint in (None, -1):
+        return models[max(models)]
+    if checkpoint not in models:
+        raise CheckpointError(f"run '{run}' has no model_{checkpoint}.pt (has {sorted(models)})")
+    return models[checkpoint]

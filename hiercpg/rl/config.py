@@ -1,0 +1,74 @@
+"""PPO and runner settings as frozen dataclasses, converted to rsl_rl 5.x's dict at the last moment."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+
+@dataclass(frozen=True)
+class PpoCfg:
+    """legged_gym's PPO values (also CPG-RL's)."""
+
+    learning_rate: float = 1e-3
+    num_learning_epochs: int = 5
+    num_mini_batches: int = 4
+    clip_param: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.01
+    desired_kl: float = 0.01
+    schedule: str = "adaptive"
+    max_grad_norm: float = 1.0
+    use_clipped_value_loss: bool = True
+
+
+@dataclass(frozen=True)
+class PolicyCfg:
+    """Actor and critic MLPs of the paper: hidden layers [512, 256, 128]."""
+
+    hidden_dims: tuple[int, ...] = (512, 256, 128)
+    activation: str = "elu"
+    init_std: float = 1.0
+    obs_normalization: bool = True
+
+
+@dataclass(frozen=True)
+class TrainCfg:
+    """Runner settings; GPU sizes by default, with the CPU fallbacks that train.py picks without a GPU."""
+
+    experiment_name: str = "a1_spinal"
+    seed: int = 1
+    num_steps_per_env: int = 24
+    max_iterations: int = 1500
+    save_interval: int = 50
+    algorithm: PpoCfg = field(default_factory=PpoCfg)
+    policy: PolicyCfg = field(default_factory=PolicyCfg)
+    logger: str = "tensorboard"
+    cpu_num_envs: int = 64
+    """num_envs used on a machine without a GPU unless --num_envs is given."""
+    cpu_max_iterations: int = 30
+    """max_iterations used on a machine without a GPU unless --max_iterations is given."""
+
+    def to_rsl_rl(self) -> dict:
+        """The train_cfg dict that rsl_rl's OnPolicyRunner expects (a fresh dict each call)."""
+        actor = {
+            "class_name": "MLPModel",
+            "hidden_dims": list(self.policy.hidden_dims),
+            "activation": self.policy.activation,
+            "obs_normalization": self.policy.obs_normalization,
+            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.policy.init_std,
+                                 "std_type": "scalar"},
+        }
+        critic = {key: actor[key] for key in ("class_name", "hidden_dims", "activation", "obs_normalization")}
+        return {
+            "seed": self.seed,
+            "num_steps_per_env": self.num_steps_per_env,
+            "save_interval": self.save_interval,
+            "run_name": self.experiment_name,
+            "logger": self.logger,
+            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+            "algorithm": {"class_name": "PPO", **asdict(self.algorithm)},
+            "actor": actor,
+            "critic": critic,
+        }

@@ -1,0 +1,75 @@
+"""rsl_rl's OnPolicyRunner with safe checkpoints and hiercpg run folders."""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import enum
+import json
+from pathlib import Path
+
+from rsl_rl.runners import OnPolicyRunner
+
+from hiercpg.envs.legged_env import LeggedEnv
+from hiercpg.rl.checkpoints import check_compatible, load_safe, save_atomic
+
+
+class Runner(OnPolicyRunner):
+    """Writes checkpoints atomically, tagged with the task; loads only plain-tensor checkpoints."""
+
+    def __init__(self, env: LeggedEnv, train_cfg: dict, task: str, log_dir: str | None, device: str) -> None:
+        self.task = task
+        super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+
+    def save(self, path: str, infos: dict | None = None) -> None:
+        """Save models, optimizer and iteration; the write is atomic."""
+        data = self.alg.save()
+        data["iter"] = self.current_learning_iteration
+        data["infos"] = {"task": self.task, "num_obs": self.env.num_obs, "num_actions": self.env.num_actions,
+                         **(infos or {})}
+        save_atomic(data, path)
+        self.logger.save_model(path, self.current_learning_iteration)
+
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None) -> dict:
+        """Resume from a checkpoint of the same task and sizes (iteration, optimizer and normalisers included)."""
+        data = load_safe(path, map_location=map_location or self.device)
+        check_compatible(data, path, self.task, self.env.num_obs, self.env.num_actions)
+        if self.alg.load(data, load_cfg, strict):
+            self.current_learning_iteration = data["iter"] + 1
+        return data.get("infos") or {}
+
+
+def new_run_dir(log_root: Path, run_name: str = "") -> Path:
+    """logs/<task>/<date>_<time>[_<run_name>]/, created fresh; an existing name gets a numeric suffix."""
+    stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    base = f"{stamp}_{run_name}" if run_name else stamp
+    log_root.mkdir(parents=True, exist_ok=True)
+    for suffix in range(1000):
+        path = log_root / (base if suffix == 0 else f"{base}_{suffix}")
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            continue
+    raise RuntimeError(f"could not create a fresh run folder under {log_root}")
+
+
+def config_to_jsonable(obj: object) -> object:
+    """Dataclass configs (with term functions) as plain JSON data."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: config_to_jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, dict):
+        return {str(k): config_to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [config_to_jsonable(v) for v in obj]
+    if isinstance(obj, enum.Enum):
+        return obj.name
+    if callable(obj):
+        return f"{obj.__module__}.{obj.__qualname__}"
+    return obj
+
+
+def dump_config(run_dir: Path, **configs: object) -> None:
+    """Write every config of the run to run_dir/config.json."""
+    data = {name: config_to_jsonable(cfg) for name, cfg in configs.items()}
+    (run_dir / "config.json").write_text(json.dumps(data, indent=2))

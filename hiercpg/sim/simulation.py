@@ -1,0 +1,164 @@
+"""Batched MuJoCo Warp simulation behind zero-copy torch views.
+
+`Simulation` compiles nothing itself: it takes a compiled `mujoco.MjModel`, puts it on the device for
+`num_envs` worlds, exposes the state as torch tensors that share memory with the warp arrays, and
+captures the whole decimation loop (a caller-supplied pre-substep launch + `mujoco_warp.step`, N
+times) into one graph on CUDA and on warp's CPU device. Write into the views in place only: the
+captured graph keeps the addresses it saw at capture time.
+"""
+
+from __future__ import annotations
+
+import gc
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import mujoco_warp as mjw
+import numpy as np
+import torch
+import warp as wp
+
+OVERFLOW_HINTS = {
+    1: "constraint rows (raise njmax)",
+    4: "broadphase pairs (raise nconmax)",
+    8: "contacts (raise nconmax)",
+    16: "CCD buffers (raise nccdmax)",
+    32: "height-field prisms",
+}
+
+
+@dataclass(frozen=True)
+class SimulationCfg:
+    """MuJoCo Warp buffer sizes and graph use."""
+
+    nconmax: int = 24
+    """Contacts per world on average (the pool holds nconmax * num_envs)."""
+    njmax: int = 128
+    """Constraint rows per world (hard cap)."""
+    use_graph: bool = True
+    """Capture the decimation loop into one graph (CUDA with a mempool, or warp's CPU device)."""
+
+
+class Simulation:
+    """N worlds of one MjModel on a torch/warp device, stepped `decimation` substeps per `step()`."""
+
+    def __init__(self, mj_model: mujoco.MjModel, num_envs: int, device: str, cfg: SimulationCfg) -> None:
+        self.mj_model = mj_model
+        self.num_envs = num_envs
+        self.device = device
+        self.cfg = cfg
+        self.wp_device = wp.get_device(device)
+        mj_data = mujoco.MjData(mj_model)
+        mujoco.mj_forward(mj_model, mj_data)
+        with wp.ScopedDevice(self.wp_device):
+            self.model = mjw.put_model(mj_model)
+            self.model.opt.warn_overflow = 0  # we poll data.overflow instead of printing from the device
+            self.data = mjw.put_data(mj_model, mj_data, nworld=num_envs, nconmax=cfg.nconmax, njmax=cfg.njmax)
+            self._reset_mask = wp.zeros(num_envs, dtype=bool)
+        if self.wp_device.is_cuda:
+            # Run torch on warp's stream so that torch ops and captured graphs stay ordered.
+            stream = torch.cuda.ExternalStream(wp.get_stream(self.wp_device).cuda_stream, device=device)
+            torch.cuda.set_stream(stream)
+        view = wp.to_torch
+        self.qpos = view(self.data.qpos)
+        """(N, nq) generalized positions: base pos (world), base quat (wxyz), joint angles."""
+        self.qvel = view(self.data.qvel)
+        """(N, nv): base linear velocity (world frame), base angular velocity (body frame), joints."""
+        self.ctrl = view(self.data.ctrl)
+        self.sensordata = view(self.data.sensordata)
+        self.geom_xpos = view(self.data.geom_xpos)
+        self.time = view(self.data.time)
+        self._reset_mask_t = view(self._reset_mask)
+        self._overflow = view(self.data.overflow)
+        self._graph = None
+        self._substeps: Callable[[], None] | None = None
+
+    def set_substeps(self, pre_substep: Callable[[], None], decimation: int) -> None:
+        """Define one `step()` as `decimation` x (pre_substep(); mujoco_warp.step) and capture it.
+
+        pre_substep must only launch warp work (it runs once, at capture time, when a graph is used).
+        """
+
+        def substeps() -> None:
+            for _ in range(decimation):
+                pre_substep()
+                mjw.step(self.model, self.data)
+
+        self._substeps = substeps
+        self._graph = None
+        with wp.ScopedDevice(self.wp_device):
+            substeps()  # compiles every kernel outside of the capture
+            if self._can_capture():
+                gc.disable()  # a finalizer running during capture would be recorded
+                try:
+                    with wp.ScopedCapture(device=self.wp_device) as capture:
+                        substeps()
+                finally:
+                    gc.enable()
+                self._graph = capture.graph
+
+    def _can_capture(self) -> bool:
+        if not self.cfg.use_graph:
+            return False
+        if self.wp_device.is_cpu:
+            return True
+        if not wp.is_conditional_graph_supported():
+            self.model.opt.graph_conditional = False  # solver then runs a fixed iteration count
+        return wp.is_mempool_enabled(self.wp_device)
+
+    @property
+    def uses_graph(self) -> bool:
+        """Whether step() replays a captured graph."""
+        return self._graph is not None
+
+    def step(self) -> None:
+        """Advance all worlds by one policy step (the substeps given to set_substeps)."""
+        if self._substeps is None:
+            raise RuntimeError("Simulation.set_substeps() must be called before step()")
+        if self._graph is not None:
+            wp.capture_launch(self._graph)
+        else:
+            with wp.ScopedDevice(self.wp_device):
+                self._substeps()
+
+    def reset(self, env_ids: torch.Tensor) -> None:
+        """Reset the given worlds to the model defaults (qpos0, zero velocity, cleared warm start)."""
+        self._reset_mask_t.zero_()
+        self._reset_mask_t[env_ids] = True
+        with wp.ScopedDevice(self.wp_device):
+            mjw.reset_data(self.model, self.data, reset=self._reset_mask)
+
+    def forward(self) -> None:
+        """Recompute derived quantities (poses, contacts, sensors) from qpos/qvel."""
+        with wp.ScopedDevice(self.wp_device):
+            mjw.forward(self.model, self.data)
+
+    def overflow_worlds(self) -> torch.Tensor:
+        """(N,) int bitmask of MJWarp overflow bits per world (cleared by reset)."""
+        return self._overflow
+
+    def describe_overflow(self, bits: int) -> str:
+        """Human-readable overflow bits with the buffer sizes to raise."""
+        names = [hint for bit, hint in OVERFLOW_HINTS.items() if bits & bit]
+        other = bits & ~sum(OVERFLOW_HINTS)
+        if other:
+            names.append(f"other bits {other}")
+        return f"{', '.join(names)} overflowed (nconmax={self.cfg.nconmax}, njmax={self.cfg.njmax})"
+
+    def name_to_id(self, kind: mujoco.mjtObj, name: str) -> int:
+        """MuJoCo id of a named object, with a clear error for a missing name."""
+        index = mujoco.mj_name2id(self.mj_model, kind, name)
+        if index < 0:
+            raise ValueError(f"the model has no {kind.name.removeprefix('mjOBJ_').lower()} named '{name}'")
+        return index
+
+    def sensor_slice(self, name: str) -> slice:
+        """Columns of `sensordata` that hold the named sensor."""
+        sid = self.name_to_id(mujoco.mjtObj.mjOBJ_SENSOR, name)
+        adr = int(self.mj_model.sensor_adr[sid])
+        return slice(adr, adr + int(self.mj_model.sensor_dim[sid]))
+
+    def contacts_per_world(self) -> float:
+        """Mean number of active contacts per world (synchronizes the device)."""
+        return float(np.asarray(self.data.nacon.numpy()).sum()) / self.num_envs
