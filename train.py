@@ -8,13 +8,14 @@ from pathlib import Path
 
 from hiercpg import LOGS_DIR
 from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail
-from hiercpg.rl.checkpoints import CheckpointError, find_checkpoint
+from hiercpg.rl.checkpoints import CheckpointError, check_compatible, find_checkpoint, load_safe
 
 
 def main(argv: list[str] | None = None) -> Path:
     """Parse flags, build the env and runner, train; returns the run folder."""
     parser = ArgumentParser(prog="train.py", description=__doc__)
     add_legged_gym_args(parser)
+    parser.add_argument("--log_root", default=str(LOGS_DIR), help="folder that holds <experiment>/<run>/")
     args = parser.parse_args(argv)
     started = time.time()
     try:
@@ -40,7 +41,7 @@ def _train(args, started: float) -> Path:  # noqa: ANN001
     env_cfg = dataclasses.replace(env_cfg, num_envs=num_envs)
     train_cfg = dataclasses.replace(train_cfg, seed=seed, max_iterations=max_iterations,
                                     experiment_name=args.experiment_name or train_cfg.experiment_name)
-    log_root = LOGS_DIR / train_cfg.experiment_name
+    log_root = Path(args.log_root) / train_cfg.experiment_name
     resume_path = _resume_path(args, log_root) if args.resume else None
 
     torch.manual_seed(seed)
@@ -48,6 +49,8 @@ def _train(args, started: float) -> Path:  # noqa: ANN001
     print(f"hiercpg: task={task.name} device={device} ({why}) num_envs={num_envs} "
           f"max_iterations={max_iterations} seed={seed}", flush=True)
     env = task.env_class(env_cfg, device)
+    if resume_path is not None:  # validate before anything is written
+        check_compatible(load_safe(resume_path), resume_path, task.name, env.num_obs, env.num_actions)
     run_dir = new_run_dir(log_root, args.run_name)
     dump_config(run_dir, task=task.name, env=env_cfg, train=train_cfg, device=device)
     runner = Runner(env, train_cfg.to_rsl_rl(), task.name, str(run_dir), device)

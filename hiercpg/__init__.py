@@ -2,6 +2,10 @@
 
 from pathlib import Path
 
+import warp as wp
+
+wp.config.log_level = wp.LOG_WARNING  # no init banner or per-module compile lines from warp
+
 __version__ = "0.1.0"
 
 ROOT_DIR = Path(__file__).resolve().parent.parent

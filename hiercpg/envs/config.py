@@ -90,6 +90,9 @@ class EnvCfg:
     """1 kHz PD and CPG integration."""
     decimation: int = 10
     """Physics substeps per policy step: 100 Hz policy."""
+    action_scale: float = 0.25
+    """Policy outputs are multiplied by this, then clipped to [-1, 1] and mapped onto the CPG ranges
+    (DeepTransition's convention: a unit-std Gaussian explores a quarter of each range)."""
     robot_xml: str = "a1/a1.xml"
     """Robot MJCF, relative to resources/."""
     sim: SimulationCfg = field(default_factory=SimulationCfg)

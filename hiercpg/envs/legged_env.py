@@ -96,7 +96,7 @@ class LeggedEnv(VecEnv):
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         """Advance one policy step (decimation physics steps)."""
-        self._apply_actions(actions.clamp(-1.0, 1.0))
+        self._apply_actions((actions * self.cfg.action_scale).clamp(-1.0, 1.0))
         self.cpg.begin_policy_step()
         self.sim.step()
         self.episode_length_buf += 1

@@ -12,7 +12,6 @@ def resolve_device(requested: str | None = None) -> str:
     None or "auto" picks CUDA when torch and warp both see a GPU, else the CPU. An explicit CUDA
     request on a machine without a GPU raises ValueError with a one-line reason.
     """
-    wp.config.quiet = True
     wp.init()
     if requested in (None, "auto"):
         return "cuda:0" if torch.cuda.is_available() and wp.is_cuda_available() else "cpu"

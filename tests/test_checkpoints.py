@@ -1,0 +1,72 @@
+"""Checkpoints: atomic writes, refusing files that would run code, task/size checks."""
+
+from __future__ import annotations
+
+import os
+import pickle
+from pathlib import Path
+
+import pytest
+import torch
+
+from hiercpg.rl.checkpoints import CheckpointError, check_compatible, find_checkpoint, load_safe, save_atomic
+
+
+class _WritesAFile:
+    """Unpickling this calls os.system-like code: here, it creates a marker file."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):  # noqa: ANN204
+        return (Path.write_text, (self.marker, "pwned"))
+
+
+def test_crafted_pickle_is_refused_and_runs_nothing(tmp_path: Path) -> None:
+    marker = tmp_path / "marker.txt"
+    evil = tmp_path / "evil.pt"
+    with open(evil, "wb") as f:
+        pickle.dump({"actor_state_dict": _WritesAFile(marker)}, f)
+    torch.save({"actor_state_dict": _WritesAFile(marker)}, tmp_path / "evil_torch.pt")
+    for path in (evil, tmp_path / "evil_torch.pt"):
+        with pytest.raises(CheckpointError):
+            load_safe(path)
+    assert not marker.exists()
+
+
+def test_missing_and_foreign_files(tmp_path: Path) -> None:
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_safe(tmp_path / "nope.pt")
+    torch.save({"weights": torch.zeros(2)}, tmp_path / "other.pt")
+    with pytest.raises(CheckpointError, match="actor_state_dict"):
+        load_safe(tmp_path / "other.pt")
+    (tmp_path / "garbage.pt").write_bytes(b"not a zip")
+    with pytest.raises(CheckpointError):
+        load_safe(tmp_path / "garbage.pt")
+
+
+def test_atomic_save_leaves_no_partial_file(tmp_path: Path) -> None:
+    save_atomic({"actor_state_dict": {"mlp.0.weight": torch.zeros(3, 5)}}, tmp_path / "model_0.pt")
+    assert sorted(os.listdir(tmp_path)) == ["model_0.pt"]
+    assert load_safe(tmp_path / "model_0.pt")["actor_state_dict"]["mlp.0.weight"].shape == (3, 5)
+
+
+def test_compatibility_checks_task_and_sizes() -> None:
+    data = {"actor_state_dict": {"mlp.0.weight": torch.zeros(512, 64), "mlp.6.weight": torch.zeros(8, 128)},
+            "infos": {"task": "a1_spinal"}}
+    check_compatible(data, "x.pt", "a1_spinal", 64, 8)
+    with pytest.raises(CheckpointError, match="is for task 'a1_spinal'"):
+        check_compatible(data, "x.pt", "a1_descending", 64, 8)
+    with pytest.raises(CheckpointError, match="sizes 64/8"):
+        check_compatible(data, "x.pt", "a1_spinal", 251, 8)
+
+
+def test_find_checkpoint_picks_newest_run_and_highest_model(tmp_path: Path) -> None:
+    for run, models in (("2026-01-01_00-00-00", [0, 50]), ("2026-02-01_00-00-00", [0, 10, 200])):
+        (tmp_path / run).mkdir()
+        for m in models:
+            (tmp_path / run / f"model_{m}.pt").touch()
+    assert find_checkpoint(tmp_path, None, None).name == "model_200.pt"
+    assert find_checkpoint(tmp_path, "2026-01-01_00-00-00", None).name == "model_50.pt"
+    with pytest.raises(CheckpointError, match="no model_7.pt"):
+        find_checkpoint(tmp_path, None, 7)

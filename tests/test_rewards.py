@@ -1,0 +1,83 @@
+"""Reward terms of Table I on hand-made states."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from hiercpg.envs import rewards as rew
+from hiercpg.envs.state import RobotState
+
+P = rew.RewardParams()
+
+
+def make_state(n: int = 2, **fields: torch.Tensor) -> RobotState:
+    """A standing robot at rest, commanded 1 m/s forward, with the given fields replaced."""
+    values = dict(
+        base_pos_w=torch.zeros(n, 3), base_quat_w=torch.tensor([[1.0, 0, 0, 0]] * n),
+        base_lin_vel_b=torch.zeros(n, 3), base_ang_vel_b=torch.zeros(n, 3),
+        projected_gravity_b=torch.tensor([[0.0, 0, -1]] * n), base_euler=torch.zeros(n, 3),
+        base_displacement_b=torch.zeros(n, 3), joint_pos=torch.zeros(n, 12), joint_vel=torch.zeros(n, 12),
+        default_joint_pos=torch.zeros(12), foot_forces_w=torch.tensor([[[0.0, 0, 30]] * 4] * n),
+        foot_contact=torch.ones(n, 4, dtype=torch.bool), trunk_contact=torch.zeros(n, dtype=torch.bool),
+        power=torch.zeros(n), commands=torch.tensor([[1.0, 0, 0]] * n), cpg_r=torch.ones(n, 4),
+        cpg_r_dot=torch.zeros(n, 4), cpg_theta=torch.zeros(n, 4), cpg_theta_dot=torch.zeros(n, 4),
+        spinal_action=torch.zeros(n, 8), descending_action=torch.zeros(n, 8), height_map=torch.zeros(n, 0),
+        dt=0.01,
+    )
+    values.update(fields)
+    return RobotState(**values)
+
+
+def test_linear_velocity_is_a_squared_exponential() -> None:
+    s = make_state(base_lin_vel_b=torch.tensor([[1.0, 0, 0], [0.5, 0.5, 0.3]]))
+    expected = torch.tensor([1.0, math.exp(-(0.25 + 0.25) / 0.25)])
+    assert torch.allclose(rew.linear_velocity(s, P), expected)
+
+
+def test_orientation_terms() -> None:
+    s = make_state(base_euler=torch.tensor([[0.1, -0.2, 0.3], [0.0, 0.0, -1.0]]))
+    assert torch.allclose(rew.orientation(s, P), torch.tensor([-(0.01 + 0.04), 0.0]))
+    assert torch.allclose(rew.orientation_yaw(s, P), torch.tensor([-0.09, -1.0]))
+
+
+def test_power_penalises_mechanical_power() -> None:
+    s = make_state(power=torch.tensor([0.0, 150.0]))
+    assert torch.allclose(rew.power(s, P), torch.tensor([0.0, -150.0]))
+
+
+def test_locomotion_distance_is_capped_at_the_commanded_step() -> None:
+    disp = torch.tensor([[0.004, 0.0, 0.0], [0.03, 0.01, 0.0]])
+    s = make_state(base_displacement_b=disp)
+    # cap = 1 m/s * 0.01 s; the first robot is slower than commanded, the second faster.
+    assert torch.allclose(rew.locomotion_distance(s, P), torch.tensor([0.004, 0.01]))
+    backwards = make_state(base_displacement_b=torch.tensor([[-0.01, 0.0, 0.0]] * 2))
+    assert (rew.locomotion_distance(backwards, P) < 0).all()
+
+
+def test_feet_contact_forces_penalise_only_the_excess_over_fmax() -> None:
+    forces = torch.tensor([[[0.0, 0, 100]] * 4, [[0.0, 0, 200], [0, 0, 180], [30, 40, 0], [0, 0, 0]]])
+    s = make_state(foot_forces_w=forces)
+    assert torch.allclose(rew.feet_contact_forces(s, P), torch.tensor([0.0, -20.0]))
+
+
+def test_stumble_and_vertical_surface_contact() -> None:
+    forces = torch.tensor([[[0.0, 0, 50]] * 4, [[60.0, 0, 10], [0, 0, 50], [20, 0, 15], [0, 0, 50]]])
+    s = make_state(foot_forces_w=forces)
+    assert torch.allclose(rew.feet_stumble(s, P), torch.tensor([0.0, -1.0]))
+    # Mostly-horizontal contact forces (|F_xy| > |F_z|) mark feet against a riser.
+    assert torch.allclose(rew.feet_vertical_surface(s, P), torch.tensor([0.0, -2.0]))
+
+
+def test_descending_action_penalty() -> None:
+    s = make_state(descending_action=torch.tensor([[0.0] * 8, [0.5] * 8]))
+    assert torch.allclose(rew.descending_action(s, P), torch.tensor([0.0, -2.0]))
+
+
+@pytest.mark.parametrize("term", [rew.linear_velocity, rew.orientation, rew.orientation_yaw, rew.power,
+                                  rew.locomotion_distance, rew.feet_contact_forces, rew.feet_stumble,
+                                  rew.descending_action, rew.feet_vertical_surface])
+def test_every_term_returns_one_value_per_env(term: rew.RewardFn) -> None:
+    assert term(make_state(3), P).shape == (3,)

@@ -1,0 +1,69 @@
+"""train.py end to end on the CPU: a 2-iteration run, resume, and one-line errors for bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hiercpg import ROOT_DIR
+
+
+def run_train(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(ROOT_DIR / "train.py"), *args], capture_output=True, text=True,
+                          cwd=ROOT_DIR, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess]:
+    root = tmp_path_factory.mktemp("logs")
+    result = run_train("--task", "a1_spinal", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu",
+                       "--log_root", str(root), "--seed", "3")
+    return root, result
+
+
+def test_two_iterations_train_and_write_a_run(first_run: tuple[Path, subprocess.CompletedProcess]) -> None:
+    root, result = first_run
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "Learning iteration 1/2" in result.stdout
+    assert "device=cpu" in result.stdout and "num_envs=8" in result.stdout
+    (run,) = list((root / "a1_spinal").iterdir())
+    names = {p.name for p in run.iterdir()}
+    assert {"config.json", "model_0.pt", "model_1.pt"} <= names
+    assert any(n.startswith("events.out.tfevents") for n in names)
+    config = json.loads((run / "config.json").read_text())
+    assert config["task"] == "a1_spinal" and config["env"]["num_envs"] == 8 and config["train"]["seed"] == 3
+    assert config["env"]["rewards"]["terms"][0]["function"].endswith("linear_velocity")
+
+
+def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.CompletedProcess]) -> None:
+    root, _ = first_run
+    result = run_train("--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--log_root", str(root),
+                       "--resume")
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "at iteration 2" in result.stdout and "Learning iteration 2/3" in result.stdout
+    runs = sorted((root / "a1_spinal").iterdir())
+    assert len(runs) == 2  # a new run folder; the first run is untouched
+    assert (runs[-1] / "model_2.pt").exists() and not (runs[0] / "model_2.pt").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--task", "a1_nope"], "unknown task 'a1_nope'; known tasks: a1_spinal"),
+        (["--num_envs", "0"], "must be at least 1"),
+        (["--bogus_flag"], "unrecognized arguments: --bogus_flag"),
+        (["--resume", "--checkpoint", "/nonexistent/model_5.pt"], "does not exist"),
+        (["--device", "tpu"], "unknown device"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_code_2(tmp_path: Path, args: list[str], message: str) -> None:
+    result = run_train(*args, "--log_root", str(tmp_path / "logs"))
+    assert result.returncode == 2
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and message in errors[0], result.stderr
+    assert "Traceback" not in result.stderr
+    assert not (tmp_path / "logs").exists()
