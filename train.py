@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-import dataclasses
 import time
-from pathlib import Path
 
-from hiercpg import LOGS_DIR
-from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail
-from hiercpg.rl.checkpoints import CheckpointError, check_compatible, find_checkpoint, load_safe
+LAUNCHED = time.time()  # before the heavy imports: the cold-start figure counts them
+
+import dataclasses  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from hiercpg import LOGS_DIR  # noqa: E402
+from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail  # noqa: E402
+from hiercpg.rl.checkpoints import CheckpointError, check_compatible, find_checkpoint, load_safe  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> Path:
@@ -17,14 +20,14 @@ def main(argv: list[str] | None = None) -> Path:
     add_legged_gym_args(parser)
     parser.add_argument("--log_root", default=str(LOGS_DIR), help="folder that holds <experiment>/<run>/")
     args = parser.parse_args(argv)
-    started = time.time()
+    started = LAUNCHED
     try:
         return _train(args, started)
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
 
 
-def _train(args, started: float) -> Path:  # noqa: ANN001
+def _train(args, started: float) -> Path:
     import torch
 
     from hiercpg.registry import get_task
@@ -39,31 +42,41 @@ def _train(args, started: float) -> Path:  # noqa: ANN001
     max_iterations = args.max_iterations or (train_cfg.cpu_max_iterations if on_cpu else train_cfg.max_iterations)
     seed = train_cfg.seed if args.seed is None else args.seed
     env_cfg = dataclasses.replace(env_cfg, num_envs=num_envs)
-    train_cfg = dataclasses.replace(train_cfg, seed=seed, max_iterations=max_iterations,
-                                    experiment_name=args.experiment_name or train_cfg.experiment_name)
+    train_cfg = dataclasses.replace(
+        train_cfg,
+        seed=seed,
+        max_iterations=max_iterations,
+        experiment_name=args.experiment_name or train_cfg.experiment_name,
+    )
     log_root = Path(args.log_root) / train_cfg.experiment_name
     resume_path = _resume_path(args, log_root) if args.resume else None
 
     torch.manual_seed(seed)
     why = "no GPU found" if on_cpu and args.device is None else "requested" if args.device else "GPU found"
-    print(f"hiercpg: task={task.name} device={device} ({why}) num_envs={num_envs} "
-          f"max_iterations={max_iterations} seed={seed}", flush=True)
+    print(
+        f"hiercpg: task={task.name} device={device} ({why}) num_envs={num_envs} "
+        f"max_iterations={max_iterations} seed={seed}",
+        flush=True,
+    )
     env = task.env_class(env_cfg, device)
     if resume_path is not None:  # validate before anything is written
         check_compatible(load_safe(resume_path), resume_path, task.name, env.num_obs, env.num_actions)
     run_dir = new_run_dir(log_root, args.run_name)
     dump_config(run_dir, task=task.name, env=env_cfg, train=train_cfg, device=device)
-    runner = Runner(env, train_cfg.to_rsl_rl(), task.name, str(run_dir), device)
+    runner = Runner(env, train_cfg.to_rsl_rl(), task.name, str(run_dir), device, launch_time=started)
     if resume_path is not None:
         runner.load(str(resume_path))
         print(f"hiercpg: resumed from {resume_path} at iteration {runner.current_learning_iteration}", flush=True)
-    print(f"hiercpg: logging to {run_dir} ({time.time() - started:.1f} s after launch, "
-          f"graph={'on' if env.sim.uses_graph else 'off'})", flush=True)
+    print(
+        f"hiercpg: logging to {run_dir} ({time.time() - started:.1f} s after launch, "
+        f"graph={'on' if env.sim.uses_graph else 'off'})",
+        flush=True,
+    )
     runner.learn(num_learning_iterations=max_iterations, init_at_random_ep_len=True)
     return run_dir
 
 
-def _resume_path(args, log_root: Path) -> Path:  # noqa: ANN001
+def _resume_path(args, log_root: Path) -> Path:
     if args.checkpoint and not args.checkpoint.lstrip("-").isdigit():
         return Path(args.checkpoint)
     return find_checkpoint(log_root, args.load_run, int(args.checkpoint) if args.checkpoint else None)

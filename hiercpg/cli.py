@@ -48,7 +48,10 @@ def add_legged_gym_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--load_run", help="run folder to resume/play from (default: the newest)")
     parser.add_argument("--checkpoint", help="model_<N>.pt number, or a path to a checkpoint file")
     parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
-    parser.add_argument("--headless", action="store_true", help="accepted for legged_gym compatibility; "
-                        "hiercpg never opens a window while training")
+    parser.add_argument(
+        "--headless",
+        action="store_true",
+        help="accepted for legged_gym compatibility; hiercpg never opens a window while training",
+    )
     parser.add_argument("--run_name", default="", help="suffix of the run folder")
     parser.add_argument("--experiment_name", help="folder under logs/ (default: the task's)")

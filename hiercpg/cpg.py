@@ -165,11 +165,19 @@ def cpg_pd_kernel(
     if leg % 2 == 0:
         side = -1.0
     foot = foot_target(
-        amp[0], phase, x_off[world, leg], z_off[world, leg], side, params.max_step_length,
-        params.body_height, params.clearance, params.penetration, params.hip_offset,
+        amp[0],
+        phase,
+        x_off[world, leg],
+        z_off[world, leg],
+        side,
+        params.max_step_length,
+        params.body_height,
+        params.clearance,
+        params.penetration,
+        params.hip_offset,
     )
     q_des = leg_ik(foot, side, params.hip_offset, params.thigh_length, params.calf_length)
-    leg_power = float(0.0)
+    leg_power = 0.0
     for j in range(3):
         q = qpos[world, 7 + 3 * leg + j]
         dq = qvel[world, 6 + 3 * leg + j]
@@ -209,8 +217,16 @@ def foot_target_kernel(
     if leg % 2 == 0:
         side = -1.0
     feet[world, leg] = foot_target(
-        r[world, leg], theta[world, leg], x_off[world, leg], z_off[world, leg], side, params.max_step_length,
-        params.body_height, params.clearance, params.penetration, params.hip_offset,
+        r[world, leg],
+        theta[world, leg],
+        x_off[world, leg],
+        z_off[world, leg],
+        side,
+        params.max_step_length,
+        params.body_height,
+        params.clearance,
+        params.penetration,
+        params.hip_offset,
     )
 
 

@@ -18,7 +18,7 @@ class _WritesAFile:
     def __init__(self, marker: Path) -> None:
         self.marker = marker
 
-    def __reduce__(self):  # noqa: ANN204
+    def __reduce__(self):
         return (Path.write_text, (self.marker, "pwned"))
 
 
@@ -52,8 +52,10 @@ def test_atomic_save_leaves_no_partial_file(tmp_path: Path) -> None:
 
 
 def test_compatibility_checks_task_and_sizes() -> None:
-    data = {"actor_state_dict": {"mlp.0.weight": torch.zeros(512, 64), "mlp.6.weight": torch.zeros(8, 128)},
-            "infos": {"task": "a1_spinal"}}
+    data = {
+        "actor_state_dict": {"mlp.0.weight": torch.zeros(512, 64), "mlp.6.weight": torch.zeros(8, 128)},
+        "infos": {"task": "a1_spinal"},
+    }
     check_compatible(data, "x.pt", "a1_spinal", 64, 8)
     with pytest.raises(CheckpointError, match="is for task 'a1_spinal'"):
         check_compatible(data, "x.pt", "a1_descending", 64, 8)
@@ -68,5 +70,5 @@ def test_find_checkpoint_picks_newest_run_and_highest_model(tmp_path: Path) -> N
             (tmp_path / run / f"model_{m}.pt").touch()
     assert find_checkpoint(tmp_path, None, None).name == "model_200.pt"
     assert find_checkpoint(tmp_path, "2026-01-01_00-00-00", None).name == "model_50.pt"
-    with pytest.raises(CheckpointError, match="no model_7.pt"):
+    with pytest.raises(CheckpointError, match=r"no model_7\.pt"):
         find_checkpoint(tmp_path, None, 7)

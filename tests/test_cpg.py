@@ -46,8 +46,9 @@ def test_amplitude_matches_closed_form() -> None:
         start_r, start_v = cpg.r.clone(), cpg.r_dot.clone()
         run_substeps(cpg, steps)
         for env in range(3):
-            r, v = closed_form_amplitude(steps * DT, start_r[env, 0].item(), start_v[env, 0].item(),
-                                         cpg.mu[env, 0].item(), a)
+            r, v = closed_form_amplitude(
+                steps * DT, start_r[env, 0].item(), start_v[env, 0].item(), cpg.mu[env, 0].item(), a
+            )
             assert abs(cpg.r[env, 0].item() - r) < 1e-5
             assert abs(cpg.r_dot[env, 0].item() - v) < 1e-3
 

@@ -62,7 +62,7 @@ def test_reset_of_a_subset_leaves_the_others(env: LeggedEnv) -> None:
 def test_time_out_is_reported_and_resets(cpu_device: str) -> None:
     env = LeggedEnv(small_cfg(2, episode_length_s=0.05), cpu_device)  # 5 policy steps
     stand = torch.full((2, 8), -4.0)
-    for step in range(5):
+    for _ in range(5):
         _, _, dones, extras = env.step(stand)
     assert dones.all() and extras["time_outs"].all()
     assert (env.episode_length_buf == 0).all()
@@ -105,7 +105,7 @@ def test_base_velocity_frames_match_mujoco_sensors(cpu_device: str) -> None:
     data.qvel[:] = env.sim.qvel[0].numpy()
     mujoco.mj_forward(model, data)
     n = data.sensordata.shape[0]
-    velocimeter, gyro = data.sensordata[n - 6:n - 3], data.sensordata[n - 3:]
+    velocimeter, gyro = data.sensordata[n - 6 : n - 3], data.sensordata[n - 3 :]
     assert np.allclose(state.base_lin_vel_b[0].numpy(), velocimeter, atol=1e-4)
     assert np.allclose(state.base_ang_vel_b[0].numpy(), gyro, atol=1e-4)
 
@@ -113,8 +113,9 @@ def test_base_velocity_frames_match_mujoco_sensors(cpu_device: str) -> None:
 def test_graph_replay_equals_eager_stepping(cpu_device: str) -> None:
     torch.manual_seed(0)
     graph_env = LeggedEnv(small_cfg(2, observations=ObservationCfg(add_noise=False)), cpu_device)
-    eager_env = LeggedEnv(small_cfg(2, observations=ObservationCfg(add_noise=False),
-                                    sim=SimulationCfg(use_graph=False)), cpu_device)
+    eager_env = LeggedEnv(
+        small_cfg(2, observations=ObservationCfg(add_noise=False), sim=SimulationCfg(use_graph=False)), cpu_device
+    )
     assert graph_env.sim.uses_graph and not eager_env.sim.uses_graph
     actions = torch.rand(10, 2, 8) * 2 - 1
     for a in actions:

@@ -46,8 +46,16 @@ def test_nominal_stance_puts_feet_under_hips() -> None:
     model = mujoco.MjModel.from_xml_path(str(A1_XML))
     data = mujoco.MjData(model)
     params = CentralPatternGenerator(1, CpgCfg(), PdGains(), 0.001, 10, "cpu").params
-    targets = torch.tensor([[[0.05, -params.hip_offset, -0.28], [0.0, params.hip_offset, -0.3],
-                             [-0.1, -params.hip_offset, -0.25], [0.08, params.hip_offset + 0.02, -0.31]]])
+    targets = torch.tensor(
+        [
+            [
+                [0.05, -params.hip_offset, -0.28],
+                [0.0, params.hip_offset, -0.3],
+                [-0.1, -params.hip_offset, -0.25],
+                [0.08, params.hip_offset + 0.02, -0.31],
+            ]
+        ]
+    )
     joints = inverse_kinematics(targets, params)
     data.qpos[3:7] = [1, 0, 0, 0]
     data.qpos[7:] = joints.reshape(12).numpy()

@@ -16,15 +16,28 @@ P = rew.RewardParams()
 def make_state(n: int = 2, **fields: torch.Tensor) -> RobotState:
     """A standing robot at rest, commanded 1 m/s forward, with the given fields replaced."""
     values = dict(
-        base_pos_w=torch.zeros(n, 3), base_quat_w=torch.tensor([[1.0, 0, 0, 0]] * n),
-        base_lin_vel_b=torch.zeros(n, 3), base_ang_vel_b=torch.zeros(n, 3),
-        projected_gravity_b=torch.tensor([[0.0, 0, -1]] * n), base_euler=torch.zeros(n, 3),
-        base_displacement_b=torch.zeros(n, 3), joint_pos=torch.zeros(n, 12), joint_vel=torch.zeros(n, 12),
-        default_joint_pos=torch.zeros(12), foot_forces_w=torch.tensor([[[0.0, 0, 30]] * 4] * n),
-        foot_contact=torch.ones(n, 4, dtype=torch.bool), trunk_contact=torch.zeros(n, dtype=torch.bool),
-        power=torch.zeros(n), commands=torch.tensor([[1.0, 0, 0]] * n), cpg_r=torch.ones(n, 4),
-        cpg_r_dot=torch.zeros(n, 4), cpg_theta=torch.zeros(n, 4), cpg_theta_dot=torch.zeros(n, 4),
-        spinal_action=torch.zeros(n, 8), descending_action=torch.zeros(n, 8), height_map=torch.zeros(n, 0),
+        base_pos_w=torch.zeros(n, 3),
+        base_quat_w=torch.tensor([[1.0, 0, 0, 0]] * n),
+        base_lin_vel_b=torch.zeros(n, 3),
+        base_ang_vel_b=torch.zeros(n, 3),
+        projected_gravity_b=torch.tensor([[0.0, 0, -1]] * n),
+        base_euler=torch.zeros(n, 3),
+        base_displacement_b=torch.zeros(n, 3),
+        joint_pos=torch.zeros(n, 12),
+        joint_vel=torch.zeros(n, 12),
+        default_joint_pos=torch.zeros(12),
+        foot_forces_w=torch.tensor([[[0.0, 0, 30]] * 4] * n),
+        foot_contact=torch.ones(n, 4, dtype=torch.bool),
+        trunk_contact=torch.zeros(n, dtype=torch.bool),
+        power=torch.zeros(n),
+        commands=torch.tensor([[1.0, 0, 0]] * n),
+        cpg_r=torch.ones(n, 4),
+        cpg_r_dot=torch.zeros(n, 4),
+        cpg_theta=torch.zeros(n, 4),
+        cpg_theta_dot=torch.zeros(n, 4),
+        spinal_action=torch.zeros(n, 8),
+        descending_action=torch.zeros(n, 8),
+        height_map=torch.zeros(n, 0),
         dt=0.01,
     )
     values.update(fields)
@@ -76,8 +89,19 @@ def test_descending_action_penalty() -> None:
     assert torch.allclose(rew.descending_action(s, P), torch.tensor([0.0, -2.0]))
 
 
-@pytest.mark.parametrize("term", [rew.linear_velocity, rew.orientation, rew.orientation_yaw, rew.power,
-                                  rew.locomotion_distance, rew.feet_contact_forces, rew.feet_stumble,
-                                  rew.descending_action, rew.feet_vertical_surface])
+@pytest.mark.parametrize(
+    "term",
+    [
+        rew.linear_velocity,
+        rew.orientation,
+        rew.orientation_yaw,
+        rew.power,
+        rew.locomotion_distance,
+        rew.feet_contact_forces,
+        rew.feet_stumble,
+        rew.descending_action,
+        rew.feet_vertical_surface,
+    ],
+)
 def test_every_term_returns_one_value_per_env(term: rew.RewardFn) -> None:
     assert term(make_state(3), P).shape == (3,)

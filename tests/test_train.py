@@ -13,15 +13,28 @@ from hiercpg import ROOT_DIR
 
 
 def run_train(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(ROOT_DIR / "train.py"), *args], capture_output=True, text=True,
-                          cwd=ROOT_DIR, timeout=600)
+    return subprocess.run(
+        [sys.executable, str(ROOT_DIR / "train.py"), *args], capture_output=True, text=True, cwd=ROOT_DIR, timeout=600
+    )
 
 
 @pytest.fixture(scope="module")
 def first_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subprocess.CompletedProcess]:
     root = tmp_path_factory.mktemp("logs")
-    result = run_train("--task", "a1_spinal", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu",
-                       "--log_root", str(root), "--seed", "3")
+    result = run_train(
+        "--task",
+        "a1_spinal",
+        "--num_envs",
+        "8",
+        "--max_iterations",
+        "2",
+        "--device",
+        "cpu",
+        "--log_root",
+        str(root),
+        "--seed",
+        "3",
+    )
     return root, result
 
 
@@ -41,8 +54,9 @@ def test_two_iterations_train_and_write_a_run(first_run: tuple[Path, subprocess.
 
 def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.CompletedProcess]) -> None:
     root, _ = first_run
-    result = run_train("--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--log_root", str(root),
-                       "--resume")
+    result = run_train(
+        "--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--log_root", str(root), "--resume"
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     assert "at iteration 2" in result.stdout and "Learning iteration 2/3" in result.stdout
     runs = sorted((root / "a1_spinal").iterdir())

@@ -78,6 +78,9 @@ class RewardCfg:
     params: rew.RewardParams = field(default_factory=rew.RewardParams)
     contact_force_threshold: float = 1.0
     """A foot is in contact when its net contact force exceeds this [N]."""
+    only_positive_rewards: bool = True
+    """Clip each step's total reward at zero (legged_gym's default): without it the unbounded yaw and
+    orientation penalties make an early fall the better return, and training learns to fall."""
 
 
 @dataclass(frozen=True)

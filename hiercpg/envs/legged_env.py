@@ -59,8 +59,9 @@ class LeggedEnv(VecEnv):
         self.episode_sums = {name: torch.zeros(n, device=device) for name, _, _ in self.reward_terms}
         self.extras: dict = {}
 
-        self.sim.set_substeps(lambda: self.cpg.substep(self.sim.data.qpos, self.sim.data.qvel, self.sim.data.ctrl),
-                              cfg.decimation)
+        self.sim.set_substeps(
+            lambda: self.cpg.substep(self.sim.data.qpos, self.sim.data.qvel, self.sim.data.ctrl), cfg.decimation
+        )
         self.reset_idx(torch.arange(n, device=device))
         self.state = self._refresh_state()
         self.obs_layout = ObservationLayout(cfg.observations.terms, self.state)
@@ -130,10 +131,11 @@ class LeggedEnv(VecEnv):
         euler[:, 2] = wrap_to_pi(euler[:, 2] - self.heading_target)
         base_pos = sim.qpos[:, 0:3]
         displacement = base_pos - self.last_base_pos_w
-        displacement_b = torch.cat([yaw_rotate(-euler[:, 2] - self.heading_target, displacement[:, :2]),
-                                    displacement[:, 2:]], dim=1)
+        displacement_b = torch.cat(
+            [yaw_rotate(-euler[:, 2] - self.heading_target, displacement[:, :2]), displacement[:, 2:]], dim=1
+        )
         # The contact sensor reports the force the foot exerts on the terrain; negate for the force on the foot.
-        forces = -torch.stack([sim.sensordata[:, cols.start + 1:cols.stop] for cols in self._foot_force_cols], dim=1)
+        forces = -torch.stack([sim.sensordata[:, cols.start + 1 : cols.stop] for cols in self._foot_force_cols], dim=1)
         gravity = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
         return RobotState(
             base_pos_w=base_pos,
@@ -186,6 +188,8 @@ class LeggedEnv(VecEnv):
             value = function(self.state, self.cfg.rewards.params) * weight
             self.episode_sums[name] += value
             total += value
+        if self.cfg.rewards.only_positive_rewards:
+            total = total.clamp(min=0.0)
         return total
 
     def _compute_observations(self) -> TensorDict:
@@ -218,9 +222,9 @@ class LeggedEnv(VecEnv):
         sim.qpos[env_ids] = torch.cat(
             [xy, z.unsqueeze(1), quat, self.default_joint_pos + cfg.joint_pos_range * noise(12)], dim=1
         )
+        joint_vel = torch.zeros(n, 12, device=self.device)
         sim.qvel[env_ids] = torch.cat(
-            [cfg.base_lin_vel_range * noise(3), cfg.base_ang_vel_range * noise(3), torch.zeros(n, 12, device=self.device)],
-            dim=1,
+            [cfg.base_lin_vel_range * noise(3), cfg.base_ang_vel_range * noise(3), joint_vel], dim=1
         )
         self.cpg.reset(env_ids)
         self.heading_target[env_ids] = yaw

@@ -124,4 +124,4 @@ class ObservationLayout:
 
     def group_columns(self, group: str) -> list[int]:
         """Columns belonging to terms of a sensor group."""
-        return [c for t in self.terms if t.group == group for c in range(self.slices[t.name].start, self.slices[t.name].stop)]
+        return [c for t in self.terms if t.group == group for c in range(*self.slices[t.name].indices(self.size))]

@@ -57,8 +57,11 @@ class TrainCfg:
             "hidden_dims": list(self.policy.hidden_dims),
             "activation": self.policy.activation,
             "obs_normalization": self.policy.obs_normalization,
-            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.policy.init_std,
-                                 "std_type": "scalar"},
+            "distribution_cfg": {
+                "class_name": "GaussianDistribution",
+                "init_std": self.policy.init_std,
+                "std_type": "scalar",
+            },
         }
         critic = {key: actor[key] for key in ("class_name", "hidden_dims", "activation", "obs_normalization")}
         return {

@@ -6,6 +6,7 @@ import dataclasses
 import datetime
 import enum
 import json
+import time
 from pathlib import Path
 
 from rsl_rl.runners import OnPolicyRunner
@@ -17,20 +18,47 @@ from hiercpg.rl.checkpoints import check_compatible, load_safe, save_atomic
 class Runner(OnPolicyRunner):
     """Writes checkpoints atomically, tagged with the task; loads only plain-tensor checkpoints."""
 
-    def __init__(self, env: LeggedEnv, train_cfg: dict, task: str, log_dir: str | None, device: str) -> None:
+    def __init__(
+        self,
+        env: LeggedEnv,
+        train_cfg: dict,
+        task: str,
+        log_dir: str | None,
+        device: str,
+        launch_time: float | None = None,
+    ) -> None:
         self.task = task
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        if launch_time is not None:
+            self._report_first_iteration(launch_time)
+
+    def _report_first_iteration(self, launch_time: float) -> None:
+        """Print, once, how long after launch the first iteration finished (compile time included)."""
+        log = self.logger.log
+
+        def log_once(*args: object, **kwargs: object) -> None:
+            log(*args, **kwargs)
+            print(f"hiercpg: first iteration finished {time.time() - launch_time:.1f} s after launch", flush=True)
+            self.logger.log = log
+
+        self.logger.log = log_once
 
     def save(self, path: str, infos: dict | None = None) -> None:
         """Save models, optimizer and iteration; the write is atomic."""
         data = self.alg.save()
         data["iter"] = self.current_learning_iteration
-        data["infos"] = {"task": self.task, "num_obs": self.env.num_obs, "num_actions": self.env.num_actions,
-                         **(infos or {})}
+        data["infos"] = {
+            "task": self.task,
+            "num_obs": self.env.num_obs,
+            "num_actions": self.env.num_actions,
+            **(infos or {}),
+        }
         save_atomic(data, path)
         self.logger.save_model(path, self.current_learning_iteration)
 
-    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None) -> dict:
+    def load(
+        self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None
+    ) -> dict:
         """Resume from a checkpoint of the same task and sizes (iteration, optimizer and normalisers included)."""
         data = load_safe(path, map_location=map_location or self.device)
         check_compatible(data, path, self.task, self.env.num_obs, self.env.num_actions)

@@ -1,0 +1,191 @@
+"""Throughput benchmark: raw MuJoCo Warp vs our env vs end-to-end PPO, in one process on one device.
+
+    python -m hiercpg.bench [--task a1_spinal] [--num_envs 4096 16384] [--device cuda] [--json] [--cold_start]
+
+Rows, for each num_envs (same compiled robot model, same device):
+  raw    mujoco_warp.step of the task's model with the motors replaced by position servos holding the
+         nominal stance (Kp, Kd of the task): the engine's own cost for this robot, standing
+  env    our env.step with random actions (CPG + IK + PD kernel, observations, rewards, resets)
+  train  rsl_rl PPO iterations (rollout + update), counted in policy steps
+  cold   (with --cold_start) seconds from launching train.py to its first finished iteration with an
+         empty warp kernel cache
+Physics steps/s = policy steps/s x decimation.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import mujoco
+import torch
+import warp as wp
+
+from hiercpg import ROOT_DIR
+from hiercpg.cli import ArgumentParser, fail, positive_int
+
+
+def _sync(device: str) -> None:
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+
+
+def _servo_model(mj_model: mujoco.MjModel, kp: float, kd: float, torque_limit: float) -> mujoco.MjModel:
+    """Copy of the model whose motors are position servos (what a raw MJWarp benchmark of a robot uses)."""
+    model = copy.deepcopy(mj_model)
+    model.actuator_gaintype[:] = mujoco.mjtGain.mjGAIN_FIXED
+    model.actuator_biastype[:] = mujoco.mjtBias.mjBIAS_AFFINE
+    model.actuator_gainprm[:, 0] = kp
+    model.actuator_biasprm[:, :3] = [0.0, -kp, -kd]
+    model.actuator_ctrllimited[:] = 0
+    model.actuator_forcelimited[:] = 1
+    model.actuator_forcerange[:] = [-torque_limit, torque_limit]
+    return model
+
+
+def bench_raw(env, steps: int) -> dict:
+    """Replay graphs of `decimation` raw mujoco_warp steps on the servo copy of env's model."""
+    from hiercpg.sim import Simulation
+
+    cfg = env.cfg
+    model = _servo_model(env.sim.mj_model, cfg.pd.kp, cfg.pd.kd, cfg.pd.torque_limit)
+    sim = Simulation(model, env.num_envs, env.device, cfg.sim)
+    sim.qpos[:] = env.sim.qpos
+    sim.ctrl[:] = env.default_joint_pos
+    sim.set_substeps(lambda: None, cfg.decimation)
+    for _ in range(20):
+        sim.step()
+    _sync(env.device)
+    start = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+    _sync(env.device)
+    seconds = time.perf_counter() - start
+    return _row("raw", env, steps * env.num_envs / seconds, contacts=sim.contacts_per_world(), graph=sim.uses_graph)
+
+
+def bench_env(env, steps: int) -> dict:
+    """env.step with uniform random actions."""
+    actions = torch.rand(env.num_envs, env.num_actions, device=env.device) * 8.0 - 4.0
+    for _ in range(20):
+        env.step(actions)
+    _sync(env.device)
+    start = time.perf_counter()
+    for _ in range(steps):
+        env.step(actions.uniform_(-4.0, 4.0))
+    _sync(env.device)
+    seconds = time.perf_counter() - start
+    return _row(
+        "env", env, steps * env.num_envs / seconds, contacts=env.sim.contacts_per_world(), graph=env.sim.uses_graph
+    )
+
+
+def bench_train(env, train_cfg, task: str, iterations: int) -> dict:
+    """PPO iterations (rollout + update) without logging."""
+    from hiercpg.rl.runner import Runner
+
+    runner = Runner(env, train_cfg.to_rsl_rl(), task, log_dir=None, device=env.device)
+    runner.learn(1)  # warm-up: allocations and first launches
+    _sync(env.device)
+    start = time.perf_counter()
+    runner.learn(iterations)
+    _sync(env.device)
+    seconds = time.perf_counter() - start
+    steps = iterations * train_cfg.num_steps_per_env * env.num_envs
+    return _row("train", env, steps / seconds)
+
+
+def bench_cold_start(task: str, num_envs: int, device: str) -> dict:
+    """Launch train.py for one iteration with an empty kernel cache; time until it exits."""
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as logs:
+        env = dict(os.environ, WARP_CACHE_PATH=cache, PYTHONUNBUFFERED="1")
+        cmd = [
+            sys.executable,
+            str(ROOT_DIR / "train.py"),
+            "--task",
+            task,
+            "--num_envs",
+            str(num_envs),
+            "--max_iterations",
+            "1",
+            "--device",
+            device,
+            "--log_root",
+            logs,
+        ]
+        start = time.perf_counter()
+        result = subprocess.run(cmd, env=env, capture_output=True, text=True)
+        seconds = time.perf_counter() - start
+    if result.returncode != 0:
+        raise RuntimeError(f"cold-start run failed: {result.stderr.strip().splitlines()[-1:]}")
+    return {"row": "cold", "num_envs": num_envs, "seconds_to_first_iteration": round(seconds, 1)}
+
+
+def _row(kind: str, env, policy_steps_per_s: float, **extra: object) -> dict:
+    return {
+        "row": kind,
+        "num_envs": env.num_envs,
+        "policy_steps_per_s": round(policy_steps_per_s),
+        "physics_steps_per_s": round(policy_steps_per_s * env.cfg.decimation),
+        **extra,
+    }
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    """Print the benchmark table (or JSON rows); returns the rows."""
+    parser = ArgumentParser(prog="python -m hiercpg.bench", description=__doc__)
+    parser.add_argument("--task", default="a1_spinal")
+    parser.add_argument("--num_envs", type=positive_int, nargs="+", help="default: 4096 16384 on a GPU, 16 on a CPU")
+    parser.add_argument("--device", default=None)
+    parser.add_argument("--steps", type=positive_int, default=None, help="timed policy steps per row")
+    parser.add_argument("--train_iterations", type=positive_int, default=3)
+    parser.add_argument("--cold_start", action="store_true", help="also time a cold start of train.py")
+    parser.add_argument("--json", action="store_true", help="one JSON object per row")
+    args = parser.parse_args(argv)
+    from hiercpg.registry import get_task
+    from hiercpg.sim import resolve_device
+
+    try:
+        task = get_task(args.task)
+        device = resolve_device(args.device)
+    except ValueError as error:
+        fail(str(error))
+    on_gpu = device.startswith("cuda")
+    sizes = args.num_envs or ([4096, 16384] if on_gpu else [16])
+    steps = args.steps or (200 if on_gpu else 20)
+    card = torch.cuda.get_device_name(device) if on_gpu else "cpu"
+    rows = []
+    for num_envs in sizes:
+        env_cfg = dataclasses.replace(task.make_env_cfg(), num_envs=num_envs)
+        env = task.env_class(env_cfg, device)
+        raw = bench_raw(env, steps)
+        env_row = bench_env(env, steps)
+        env_row["ratio_to_raw"] = round(env_row["policy_steps_per_s"] / raw["policy_steps_per_s"], 3)
+        train_row = bench_train(env, task.make_train_cfg(), task.name, args.train_iterations)
+        for row in (raw, env_row, train_row):
+            rows.append({"task": task.name, "device": card, **row})
+            _emit(rows[-1], args.json)
+        del env
+    if args.cold_start:
+        rows.append({"task": task.name, "device": card, **bench_cold_start(task.name, sizes[0], device)})
+        _emit(rows[-1], args.json)
+    return rows
+
+
+def _emit(row: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(row), flush=True)
+        return
+    cells = [f"{k}={v}" for k, v in row.items()]
+    print(" | ".join(cells), flush=True)
+
+
+if __name__ == "__main__":
+    wp.config.log_level = wp.LOG_WARNING
+    main()

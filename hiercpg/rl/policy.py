@@ -1,0 +1,63 @@
+"""Building, loading and saving actors outside of a training run (eval, play, the frozen spinal policy)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from rsl_rl.models import MLPModel
+from tensordict import TensorDict
+
+from hiercpg.rl.checkpoints import check_compatible, load_safe, save_atomic
+from hiercpg.rl.config import TrainCfg
+
+
+def make_actor(obs: TensorDict, obs_groups: list[str], num_actions: int, train_cfg: TrainCfg) -> MLPModel:
+    """An actor with the architecture of train_cfg, reading the given observation groups."""
+    policy = train_cfg.policy
+    rsl = train_cfg.to_rsl_rl()["actor"]
+    return MLPModel(
+        obs,
+        {"actor": obs_groups},
+        "actor",
+        num_actions,
+        hidden_dims=policy.hidden_dims,
+        activation=policy.activation,
+        obs_normalization=policy.obs_normalization,
+        distribution_cfg=rsl["distribution_cfg"],
+    )
+
+
+def load_actor(
+    path: str | Path,
+    obs: TensorDict,
+    obs_groups: list[str],
+    num_actions: int,
+    train_cfg: TrainCfg,
+    task: str,
+    device: str,
+) -> MLPModel:
+    """Actor weights (and observation normaliser) from a training checkpoint or an exported actor file.
+
+    The file is loaded with weights_only=True and checked against the task and the sizes first.
+    """
+    data = load_safe(path, map_location=device)
+    num_obs = sum(obs[group].shape[1] for group in obs_groups)
+    check_compatible(data, path, task, num_obs, num_actions)
+    actor = make_actor(obs, obs_groups, num_actions, train_cfg).to(device)
+    actor.load_state_dict(data["actor_state_dict"])
+    actor.eval()
+    return actor
+
+
+def save_actor(actor: MLPModel, path: str | Path, task: str, num_obs: int, num_actions: int) -> None:
+    """Write only the actor (weights + observation normaliser), a small file for play and phase 2."""
+    state = {k: v.detach().cpu() for k, v in actor.state_dict().items()}
+    info = {"task": task, "num_obs": num_obs, "num_actions": num_actions}
+    save_atomic({"actor_state_dict": state, "infos": info}, path)
+
+
+@torch.inference_mode()
+def act(actor: MLPModel, obs: TensorDict) -> torch.Tensor:
+    """Deterministic action (the distribution's mean)."""
+    return actor(obs)

@@ -1,0 +1,88 @@
+"""Run a trained policy: python play.py --task a1_spinal --checkpoint PATH [--num_envs 16 --duration 10 --vx 1.0].
+
+--checkpoint takes a file (a training checkpoint or an exported actor), or with --load_run a model
+number in logs/<task>/<run>/. Without either, the task's committed policy in resources/policies/ is used.
+--export also writes the actor as TorchScript and ONNX to <checkpoint folder>/exported/.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hiercpg import LOGS_DIR, RESOURCES_DIR
+from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail
+from hiercpg.rl.checkpoints import CheckpointError, find_checkpoint
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Play the policy; returns the final statistics."""
+    parser = ArgumentParser(prog="play.py", description=__doc__)
+    add_legged_gym_args(parser)
+    parser.add_argument("--duration", type=float, default=10.0, help="seconds to run")
+    parser.add_argument("--vx", type=float, default=1.0, help="commanded forward speed [m/s]")
+    parser.add_argument("--export", action="store_true", help="write exported/policy.pt and policy.onnx")
+    parser.set_defaults(num_envs=16)
+    args = parser.parse_args(argv)
+    try:
+        return _play(args)
+    except (UsageError, CheckpointError, ValueError) as error:
+        fail(str(error))
+
+
+def resolve_policy_path(task: str, load_run: str | None, checkpoint: str | None) -> Path:
+    """A checkpoint file from the flags (a path, or run + model number, or the committed policy)."""
+    if checkpoint and not checkpoint.lstrip("-").isdigit():
+        return Path(checkpoint)
+    if load_run or checkpoint:
+        return find_checkpoint(LOGS_DIR / task, load_run, int(checkpoint) if checkpoint else None)
+    committed = RESOURCES_DIR / "policies" / f"{task}.pt"
+    if not committed.is_file():
+        raise UsageError(f"no --checkpoint given and no committed policy at {committed}")
+    return committed
+
+
+def _play(args) -> dict:
+    from hiercpg.eval import eval_env_cfg, task_policy
+    from hiercpg.registry import get_task
+    from hiercpg.rl.policy import act
+    from hiercpg.sim import resolve_device
+
+    task = get_task(args.task)
+    path = resolve_policy_path(task.name, args.load_run, args.checkpoint)
+    device = resolve_device(args.device)
+    env = task.env_class(eval_env_cfg(task.make_env_cfg(), args.num_envs, args.vx, args.duration), device)
+    actor = task_policy(task, env, str(path), device)
+    print(f"play: {task.name} from {path} on {device}, {env.num_envs} robots at vx={args.vx} m/s", flush=True)
+    if args.export:
+        _export(actor, path.parent / "exported")
+    obs = env.get_observations()
+    falls = 0
+    steps_per_second = round(1.0 / env.dt)
+    for step in range(round(args.duration / env.dt)):
+        obs, _, dones, extras = env.step(act(actor, obs))
+        falls += int((dones & ~extras["time_outs"]).sum())
+        if (step + 1) % steps_per_second == 0:
+            vx = env.state.base_lin_vel_b[:, 0].mean().item()
+            print(f"t={(step + 1) * env.dt:5.1f} s  vx_cmd={args.vx:.2f}  vx={vx:.3f} m/s  falls={falls}", flush=True)
+    return {"falls": falls, "vx": env.state.base_lin_vel_b[:, 0].mean().item()}
+
+
+def _export(actor, folder: Path) -> None:
+    import torch
+
+    folder.mkdir(parents=True, exist_ok=True)
+    torch.jit.script(actor.as_jit().to("cpu")).save(str(folder / "policy.pt"))
+    onnx_model = actor.as_onnx(verbose=False).to("cpu").eval()
+    torch.onnx.export(
+        onnx_model,
+        onnx_model.get_dummy_inputs(),
+        str(folder / "policy.onnx"),
+        opset_version=18,
+        input_names=onnx_model.input_names,
+        output_names=onnx_model.output_names,
+    )
+    print(f"play: exported {folder / 'policy.pt'} and {folder / 'policy.onnx'}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# GPU visit, call 2 (same warm machine): evaluate the newest spinal run, benchmark, keep the kernel cache.
+set -uo pipefail
+export PYTHONUNBUFFERED=1
+run=$(ls -d logs/a1_spinal/*_gpu | tail -1)
+model=$(ls "$run"/model_*.pt | sort -t_ -k2 -n | tail -1)
+echo "evaluating $model"
+python -m hiercpg.eval --task a1_spinal --checkpoint "$model" --json 2>&1 | grep '^{' | tee "$OUT/eval.jsonl"
+python -m hiercpg.bench --task a1_spinal --json 2>&1 | grep '^{' | tee "$OUT/bench.jsonl"
+tar czf "$OUT/warp_cache.tgz" -C ~/.cache/warp . && ls -la "$OUT"
