@@ -7,4 +7,4 @@ model=$(ls "$run"/model_*.pt | sort -t_ -k2 -n | tail -1)
 echo "evaluating $model"
 python -m hiercpg.eval --task a1_spinal --checkpoint "$model" --json 2>&1 | grep '^{' | tee "$OUT/eval.jsonl"
 python -m hiercpg.bench --task a1_spinal --json 2>&1 | grep '^{' | tee "$OUT/bench.jsonl"
-tar czf "$OUT/warp_cache.tgz" -C ~/.cache/warp . && ls -la "$OUT"
+tar czf - -C ~/.cache/warp . | split -b 15M - "$OUT/warp_cache.tgz.part-" && ls -la "$OUT"
