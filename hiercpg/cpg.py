@@ -311,15 +311,15 @@ class CentralPatternGenerator:
         self.x_off[:] = scale_to_range(action[:, :4], *self.cfg.x_offset_range)
         self.z_off[:] = scale_to_range(action[:, 4:8], *self.cfg.z_offset_range)
 
-    def reset(self, env_ids: torch.Tensor) -> None:
-        """Start the given envs standing (r = 1, zero step length) at the trot phases."""
-        self.r[env_ids] = self.cfg.amplitude_range[0]
-        self.r_dot[env_ids] = 0.0
-        self.theta[env_ids] = self._initial_phases
-        self.mu[env_ids] = self.cfg.amplitude_range[0]
-        self.nu[env_ids] = 0.0
-        self.x_off[env_ids] = 0.0
-        self.z_off[env_ids] = 0.0
+    def reset_masked(self, mask: torch.Tensor) -> None:
+        """Start the envs where mask (N,) is True standing (r = 1, zero step length) at the trot phases."""
+        column = mask.unsqueeze(1)
+        low = self.cfg.amplitude_range[0]
+        self.r.masked_fill_(column, low)
+        self.mu.masked_fill_(column, low)
+        for tensor in (self.r_dot, self.nu, self.x_off, self.z_off):
+            tensor.masked_fill_(column, 0.0)
+        self.theta[:] = torch.where(column, self._initial_phases, self.theta)
 
     def begin_policy_step(self) -> None:
         """Zero the power accumulator; the substeps of the next policy step add to it."""

@@ -37,7 +37,7 @@ def closed_form_amplitude(t: float, r0: float, v0: float, mu: float, a: float) -
 
 def test_amplitude_matches_closed_form() -> None:
     cpg = make_cpg(3)
-    cpg.reset(torch.arange(3))
+    cpg.reset_masked(torch.ones(3, dtype=torch.bool))
     cpg.r[:] = torch.tensor([[1.0], [2.0], [1.3]])
     cpg.r_dot[:] = torch.tensor([[0.0], [-5.0], [10.0]])
     cpg.mu[:] = torch.tensor([[2.0], [1.0], [1.7]])
@@ -55,7 +55,7 @@ def test_amplitude_matches_closed_form() -> None:
 
 def test_amplitude_converges_to_mu() -> None:
     cpg = make_cpg(1)
-    cpg.reset(torch.arange(1))
+    cpg.reset_masked(torch.ones(1, dtype=torch.bool))
     cpg.mu[:] = 1.8
     run_substeps(cpg, 200)  # 0.2 s = 15 time constants of 2/a
     assert torch.allclose(cpg.r, torch.full_like(cpg.r, 1.8), atol=1e-4)
@@ -64,7 +64,7 @@ def test_amplitude_converges_to_mu() -> None:
 
 def test_phase_advances_at_nu_and_wraps() -> None:
     cpg = make_cpg(1)
-    cpg.reset(torch.arange(1))
+    cpg.reset_masked(torch.ones(1, dtype=torch.bool))
     start = cpg.theta.clone()
     cpg.nu[:] = torch.tensor([[2.0, 5.0, 10.0, 20.0]])
     run_substeps(cpg, 500)
@@ -113,7 +113,7 @@ def test_spinal_action_scaling() -> None:
 
 def test_pd_torque_is_clipped_and_power_accumulates() -> None:
     cpg = make_cpg(1)
-    cpg.reset(torch.arange(1))
+    cpg.reset_masked(torch.ones(1, dtype=torch.bool))
     qpos = wp.zeros((1, 19), dtype=float, device="cpu")
     qvel = wp.array([[0.0] * 6 + [3.0] * 12], dtype=float, device="cpu")
     ctrl = wp.zeros((1, 12), dtype=float, device="cpu")

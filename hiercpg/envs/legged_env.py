@@ -8,6 +8,7 @@ action path (`_apply_actions`) and the observation groups.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import mujoco
@@ -45,7 +46,7 @@ class LeggedEnv(VecEnv):
         self._check_joint_order()
         self.cpg = CentralPatternGenerator(self.num_envs, cfg.cpg, cfg.pd, cfg.physics_dt, cfg.decimation, device)
         self.default_joint_pos = self._nominal_joint_pos()
-        self._foot_force_cols = [self.sim.sensor_slice(f"{leg}_foot_force") for leg in LEG_NAMES]
+        self._foot_sensor_cols = self._foot_sensor_columns()
         self._trunk_contact_col = self.sim.sensor_slice("trunk_contact").start
 
         n = self.num_envs
@@ -58,6 +59,10 @@ class LeggedEnv(VecEnv):
         self.reward_terms = [(t.name, t.function, t.weight * self.dt) for t in cfg.rewards.terms if t.weight != 0.0]
         self.episode_sums = {name: torch.zeros(n, device=device) for name, _, _ in self.reward_terms}
         self.extras: dict = {}
+        commands = cfg.commands
+        ranges = torch.tensor([commands.vx_range, commands.vy_range, commands.yaw_rate_range], device=device)
+        self._command_low, self._command_span = ranges[:, 0], ranges[:, 1] - ranges[:, 0]
+        self._gravity_w = torch.tensor([0.0, 0.0, -1.0], device=device).expand(self.num_envs, 3)
 
         self.sim.set_substeps(
             lambda: self.cpg.substep(self.sim.data.qpos, self.sim.data.qvel, self.sim.data.ctrl), cfg.decimation
@@ -84,6 +89,14 @@ class LeggedEnv(VecEnv):
         if names != JOINT_NAMES or model.nu != len(JOINT_NAMES) or model.nq != 7 + len(JOINT_NAMES):
             raise ValueError(f"the robot model must have a free joint then joints {JOINT_NAMES}; found {names}")
 
+    def _foot_sensor_columns(self) -> slice:
+        """sensordata columns of the four foot contact sensors (found, force xyz), which must be adjacent."""
+        slices = [self.sim.sensor_slice(f"{leg}_foot_force") for leg in LEG_NAMES]
+        adjacent = all(b.start == a.stop for a, b in itertools.pairwise(slices))
+        if not adjacent or slices[0].stop - slices[0].start != 4:
+            raise ValueError("the foot contact sensors must be adjacent, FR FL RR RL, each 'found force' (4 values)")
+        return slice(slices[0].start, slices[-1].stop)
+
     def _nominal_joint_pos(self) -> torch.Tensor:
         """Joint angles that put every foot at (0, side * l1, -h) in its hip frame (r = 1, theta = 0)."""
         params = self.cpg.params
@@ -96,7 +109,11 @@ class LeggedEnv(VecEnv):
         return self._obs
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        """Advance one policy step (decimation physics steps)."""
+        """Advance one policy step (decimation physics steps).
+
+        Everything up to the episode log is issued without a host sync, so the CPU queues the
+        post-physics work while the GPU still runs the captured physics graph.
+        """
         self._apply_actions((actions * self.cfg.action_scale).clamp(-1.0, 1.0))
         self.cpg.begin_policy_step()
         self.sim.step()
@@ -106,18 +123,21 @@ class LeggedEnv(VecEnv):
         invalid = self._invalid_worlds()
         terminated = self._check_terminations() | invalid
         time_outs = self.episode_length_buf >= self.max_episode_length
+        dones = terminated | time_outs
         rewards = torch.where(invalid, 0.0, self._compute_rewards())
+        finished = self._finished_episode_stats(dones, time_outs)
 
-        self.extras = {"time_outs": time_outs, "log": {"Sim/invalid_worlds_per_step": invalid.sum().float()}}
-        env_ids = (terminated | time_outs).nonzero().flatten()
-        if env_ids.numel() > 0:
-            self._log_episodes(env_ids)
-            self.reset_idx(env_ids)
-            self.state = self._refresh_state()
+        self._reset_masked(dones)
+        self.state = self._refresh_state()
         self._resample_commands_due()
         self.last_base_pos_w[:] = self.state.base_pos_w
         self._obs = self._compute_observations()
-        return self._obs, rewards, terminated | time_outs, self.extras
+
+        log = {"Sim/invalid_worlds_per_step": invalid.sum().float()}
+        if finished.pop("count").item() > 0:  # the step's only host sync, after all work is queued
+            log.update(finished)
+        self.extras = {"time_outs": time_outs, "log": log}
+        return self._obs, rewards, dones, self.extras
 
     # ---------------------------------------------------------------------------------- step pieces
     def _apply_actions(self, actions: torch.Tensor) -> None:
@@ -135,14 +155,13 @@ class LeggedEnv(VecEnv):
             [yaw_rotate(-euler[:, 2] - self.heading_target, displacement[:, :2]), displacement[:, 2:]], dim=1
         )
         # The contact sensor reports the force the foot exerts on the terrain; negate for the force on the foot.
-        forces = -torch.stack([sim.sensordata[:, cols.start + 1 : cols.stop] for cols in self._foot_force_cols], dim=1)
-        gravity = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
+        forces = -sim.sensordata[:, self._foot_sensor_cols].view(self.num_envs, 4, 4)[..., 1:]
         return RobotState(
             base_pos_w=base_pos,
             base_quat_w=quat,
             base_lin_vel_b=quat_rotate_inverse(quat, sim.qvel[:, 0:3]),
             base_ang_vel_b=sim.qvel[:, 3:6],
-            projected_gravity_b=quat_rotate_inverse(quat, gravity),
+            projected_gravity_b=quat_rotate_inverse(quat, self._gravity_w),
             base_euler=euler,
             base_displacement_b=displacement_b,
             joint_pos=sim.qpos[:, 7:],
@@ -207,51 +226,57 @@ class LeggedEnv(VecEnv):
     # ---------------------------------------------------------------------------------------- resets
     def reset_idx(self, env_ids: torch.Tensor) -> None:
         """Reset the given envs to a randomised nominal stance with fresh commands."""
+        mask = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        mask[env_ids] = True
+        self._reset_masked(mask)
+
+    def _reset_masked(self, mask: torch.Tensor) -> None:
+        """Reset the envs where mask (N,) is True; fixed-shape ops only (no host sync)."""
         cfg = self.cfg.init_state
-        n = len(env_ids)
+        n = self.num_envs
         sim = self.sim
-        sim.reset(env_ids)
+        sim.reset(mask)
 
         def noise(*shape: int) -> torch.Tensor:
             return 2.0 * torch.rand(n, *shape, device=self.device) - 1.0
 
-        xy = self.terrain.env_origins_w[env_ids, :2] + cfg.xy_range * noise(2)
+        xy = self.terrain.env_origins_w[:, :2] + cfg.xy_range * noise(2)
         z = self.terrain.heights(xy) + cfg.base_height
         yaw = cfg.yaw_range * noise()
         quat = quat_from_euler(cfg.roll_pitch_range * noise(), cfg.roll_pitch_range * noise(), yaw)
-        sim.qpos[env_ids] = torch.cat(
-            [xy, z.unsqueeze(1), quat, self.default_joint_pos + cfg.joint_pos_range * noise(12)], dim=1
-        )
+        qpos = torch.cat([xy, z.unsqueeze(1), quat, self.default_joint_pos + cfg.joint_pos_range * noise(12)], dim=1)
         joint_vel = torch.zeros(n, 12, device=self.device)
-        sim.qvel[env_ids] = torch.cat(
-            [cfg.base_lin_vel_range * noise(3), cfg.base_ang_vel_range * noise(3), joint_vel], dim=1
-        )
-        self.cpg.reset(env_ids)
-        self.heading_target[env_ids] = yaw
-        self.last_base_pos_w[env_ids] = sim.qpos[env_ids, 0:3]
-        self.spinal_action[env_ids] = 0.0
-        self.descending_action[env_ids] = 0.0
-        self.episode_length_buf[env_ids] = 0
-        self._resample_commands(env_ids)
+        qvel = torch.cat([cfg.base_lin_vel_range * noise(3), cfg.base_ang_vel_range * noise(3), joint_vel], dim=1)
+        column = mask.unsqueeze(1)
+        sim.qpos[:] = torch.where(column, qpos, sim.qpos)
+        sim.qvel[:] = torch.where(column, qvel, sim.qvel)
+        self.cpg.reset_masked(mask)
+        self.heading_target[:] = torch.where(mask, yaw, self.heading_target)
+        self.last_base_pos_w[:] = torch.where(column, qpos[:, 0:3], self.last_base_pos_w)
+        self.spinal_action.masked_fill_(column, 0.0)
+        self.descending_action.masked_fill_(column, 0.0)
+        self.episode_length_buf.masked_fill_(mask, 0)
+        self.commands[:] = torch.where(column, self._sample_commands(), self.commands)
 
-    def _sample_commands(self, count: int) -> torch.Tensor:
-        cfg = self.cfg.commands
-        ranges = torch.tensor([cfg.vx_range, cfg.vy_range, cfg.yaw_rate_range], device=self.device)
-        return ranges[:, 0] + torch.rand(count, 3, device=self.device) * (ranges[:, 1] - ranges[:, 0])
-
-    def _resample_commands(self, env_ids: torch.Tensor) -> None:
-        self.commands[env_ids] = self._sample_commands(len(env_ids))
+    def _sample_commands(self) -> torch.Tensor:
+        """Fresh uniform commands for every env (callers select the envs to update)."""
+        return self._command_low + torch.rand(self.num_envs, 3, device=self.device) * self._command_span
 
     def _resample_commands_due(self) -> None:
-        """New commands for the envs that crossed a resampling interval (no host sync)."""
+        """New commands for the envs that crossed a resampling interval."""
         due = (self.episode_length_buf % self._resample_interval == 0) & (self.episode_length_buf > 0)
-        self.commands[:] = torch.where(due.unsqueeze(1), self._sample_commands(self.num_envs), self.commands)
+        self.commands[:] = torch.where(due.unsqueeze(1), self._sample_commands(), self.commands)
 
-    def _log_episodes(self, env_ids: torch.Tensor) -> None:
-        log = self.extras["log"]
+    def _finished_episode_stats(self, dones: torch.Tensor, time_outs: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Means over the episodes ending now (as device tensors) and their count; zeroes their reward sums."""
+        done = dones.float()
+        count = done.sum()
+        denominator = count.clamp(min=1.0)
+        stats = {"count": count}
         for name, sums in self.episode_sums.items():
-            log[f"Episode_Reward/{name}"] = sums[env_ids].mean() / self.cfg.episode_length_s
-            sums[env_ids] = 0.0
-        timed_out = self.extras["time_outs"][env_ids]
-        log["Episode_Termination/fall"] = (~timed_out).float().mean()
-        log["Episode_Termination/time_out"] = timed_out.float().mean()
+            stats[f"Episode_Reward/{name}"] = (sums * done).sum() / denominator / self.cfg.episode_length_s
+            sums.mul_(1.0 - done)
+        timed_out = (time_outs.float() * done).sum() / denominator
+        stats["Episode_Termination/time_out"] = timed_out
+        stats["Episode_Termination/fall"] = 1.0 - timed_out
+        return stats

@@ -30,6 +30,10 @@ class PolicyCfg:
     hidden_dims: tuple[int, ...] = (512, 256, 128)
     activation: str = "elu"
     init_std: float = 1.0
+    max_std: float = 1.0
+    """Upper clamp of the action std (network units, x action_scale in the CPG range). Without it the
+    entropy bonus drives the std up (to ~6 in our first GPU run, where clipping makes noise cheap) and
+    the deterministic policy then walks ~8 % faster than the stochastic one it was trained as."""
     obs_normalization: bool = True
 
 
@@ -60,6 +64,7 @@ class TrainCfg:
             "distribution_cfg": {
                 "class_name": "GaussianDistribution",
                 "init_std": self.policy.init_std,
+                "std_range": (1e-3, self.policy.max_std),
                 "std_type": "scalar",
             },
         }

@@ -71,7 +71,8 @@ class Simulation:
         self.time = view(self.data.time)
         self._reset_mask_t = view(self._reset_mask)
         self._overflow = view(self.data.overflow)
-        self._graph = None
+        self._graph: wp.Graph | None = None
+        self._reset_graph: wp.Graph | Callable[[], None] | None = None
         self._substeps: Callable[[], None] | None = None
 
     def set_substeps(self, pre_substep: Callable[[], None], decimation: int) -> None:
@@ -86,17 +87,21 @@ class Simulation:
                 mjw.step(self.model, self.data)
 
         self._substeps = substeps
-        self._graph = None
+        self._graph = self._capture(substeps)
+
+    def _capture(self, launches: Callable[[], None]) -> wp.Graph | None:
+        """Run `launches` once eagerly (compiling its kernels), then capture it into a graph if possible."""
         with wp.ScopedDevice(self.wp_device):
-            substeps()  # compiles every kernel outside of the capture
-            if self._can_capture():
-                gc.disable()  # a finalizer running during capture would be recorded
-                try:
-                    with wp.ScopedCapture(device=self.wp_device) as capture:
-                        substeps()
-                finally:
-                    gc.enable()
-                self._graph = capture.graph
+            launches()
+            if not self._can_capture():
+                return None
+            gc.disable()  # a finalizer running during capture would be recorded
+            try:
+                with wp.ScopedCapture(device=self.wp_device) as capture:
+                    launches()
+            finally:
+                gc.enable()
+        return capture.graph
 
     def _can_capture(self) -> bool:
         if not self.cfg.use_graph:
@@ -122,12 +127,23 @@ class Simulation:
             with wp.ScopedDevice(self.wp_device):
                 self._substeps()
 
-    def reset(self, env_ids: torch.Tensor) -> None:
-        """Reset the given worlds to the model defaults (qpos0, zero velocity, cleared warm start)."""
-        self._reset_mask_t.zero_()
-        self._reset_mask_t[env_ids] = True
-        with wp.ScopedDevice(self.wp_device):
-            mjw.reset_data(self.model, self.data, reset=self._reset_mask)
+    def reset(self, mask: torch.Tensor) -> None:
+        """Reset the worlds where mask (N,) is True to the model defaults (qpos0, zero velocity, no warm start).
+
+        One captured graph over all worlds (mujoco_warp.reset_data with a mask): no host sync, so it can
+        run every step with an all-False mask.
+        """
+        self._reset_mask_t[:] = mask
+        if self._reset_graph is None:
+            self._reset_graph = self._capture(self._reset_launches) or self._reset_launches
+        if callable(self._reset_graph):
+            with wp.ScopedDevice(self.wp_device):
+                self._reset_graph()
+        else:
+            wp.capture_launch(self._reset_graph)
+
+    def _reset_launches(self) -> None:
+        mjw.reset_data(self.model, self.data, reset=self._reset_mask)
 
     def forward(self) -> None:
         """Recompute derived quantities (poses, contacts, sensors) from qpos/qvel."""

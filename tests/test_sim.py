@@ -1,0 +1,51 @@
+"""hiercpg.sim: zero-copy views, subset resets through the captured reset graph, overflow reporting."""
+
+from __future__ import annotations
+
+import mujoco
+import torch
+import warp as wp
+
+from hiercpg import A1_XML
+from hiercpg.sim import Simulation, SimulationCfg
+from hiercpg.terrain import FlatTerrain, FlatTerrainCfg
+
+
+def make_sim(num_envs: int = 3) -> Simulation:
+    spec = mujoco.MjSpec.from_file(str(A1_XML))
+    FlatTerrain(FlatTerrainCfg(), num_envs, "cpu").add_to_spec(spec)
+    sim = Simulation(spec.compile(), num_envs, "cpu", SimulationCfg())
+    sim.set_substeps(lambda: None, 2)
+    return sim
+
+
+def test_views_share_memory_with_warp() -> None:
+    sim = make_sim()
+    sim.qpos[1, 0] = 3.5
+    assert sim.data.qpos.numpy()[1, 0] == 3.5
+    assert sim.qpos.data_ptr() == wp.to_torch(sim.data.qpos).data_ptr()
+
+
+def test_reset_touches_only_masked_worlds() -> None:
+    sim = make_sim()
+    sim.qvel[:, 6:] = 1.0
+    for _ in range(3):
+        sim.step()
+    before_qpos, before_time = sim.qpos.clone(), sim.time.clone()
+    assert (before_time > 0).all()
+    sim.reset(torch.tensor([False, True, False]))
+    assert torch.equal(sim.qpos[[0, 2]], before_qpos[[0, 2]])
+    assert torch.equal(sim.time[[0, 2]], before_time[[0, 2]])
+    assert sim.time[1] == 0 and (sim.qvel[1] == 0).all()
+    assert torch.allclose(sim.qpos[1], torch.tensor(sim.mj_model.qpos0, dtype=torch.float32))
+    # An all-False mask (what the env replays every step) changes nothing.
+    snapshot = sim.qpos.clone()
+    sim.reset(torch.zeros(3, dtype=torch.bool))
+    assert torch.equal(sim.qpos, snapshot)
+
+
+def test_overflow_description_names_the_buffer_to_raise() -> None:
+    sim = make_sim(1)
+    text = sim.describe_overflow(1 | 8)
+    assert "njmax" in text and "nconmax" in text and f"njmax={sim.cfg.njmax}" in text
+    assert sim.overflow_worlds().shape == (1,)
