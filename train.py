@@ -18,6 +18,9 @@ def main(argv: list[str] | None = None) -> Path:
     """Parse flags, build the env and runner, train; returns the run folder."""
     parser = ArgumentParser(prog="train.py", description=__doc__)
     add_legged_gym_args(parser)
+    parser.add_argument(
+        "--spinal_checkpoint", help="a1_descending: the frozen spinal actor (default: the committed one)"
+    )
     parser.add_argument("--log_root", default=str(LOGS_DIR), help="folder that holds <experiment>/<run>/")
     args = parser.parse_args(argv)
     started = LAUNCHED
@@ -42,6 +45,10 @@ def _train(args, started: float) -> Path:
     max_iterations = args.max_iterations or (train_cfg.cpu_max_iterations if on_cpu else train_cfg.max_iterations)
     seed = train_cfg.seed if args.seed is None else args.seed
     env_cfg = dataclasses.replace(env_cfg, num_envs=num_envs)
+    if args.spinal_checkpoint:
+        if not hasattr(env_cfg, "spinal_checkpoint"):
+            raise UsageError(f"--spinal_checkpoint applies to a1_descending, not to task '{task.name}'")
+        env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
     train_cfg = dataclasses.replace(
         train_cfg,
         seed=seed,

@@ -3,8 +3,9 @@
     python -m hiercpg.bench [--task a1_spinal] [--num_envs 4096 16384] [--device cuda] [--json] [--cold_start]
 
 Rows, for each num_envs (same compiled robot model, same device):
-  raw    mujoco_warp.step of the task's model with the motors replaced by position servos holding the
-         nominal stance (Kp, Kd of the task): the engine's own cost for this robot, standing
+  raw    mujoco_warp.step of the robot on flat ground (the task's robot and physics dt) with the motors
+         replaced by position servos holding the nominal stance (Kp, Kd of the task): the engine's own
+         cost for this robot, standing. For a1_descending the env row then runs on the curriculum terrain.
   env    our env.step with random actions (CPG + IK + PD kernel, observations, rewards, resets)
   train  rsl_rl PPO iterations (rollout + update), counted in policy steps
   cold   (with --cold_start) seconds from launching train.py to its first finished iteration with an
@@ -51,12 +52,16 @@ def _servo_model(mj_model: mujoco.MjModel, kp: float, kd: float, torque_limit: f
 
 def bench_raw(env, steps: int) -> dict:
     """Replay graphs of `decimation` raw mujoco_warp steps on the servo copy of env's model."""
+    from hiercpg.envs.legged_env import build_model
     from hiercpg.sim import Simulation
+    from hiercpg.terrain import FlatTerrainCfg
 
     cfg = env.cfg
-    model = _servo_model(env.sim.mj_model, cfg.pd.kp, cfg.pd.kd, cfg.pd.torque_limit)
+    flat = build_model(cfg, FlatTerrainCfg().make(env.num_envs, env.device))
+    model = _servo_model(flat, cfg.pd.kp, cfg.pd.kd, cfg.pd.torque_limit)
     sim = Simulation(model, env.num_envs, env.device, cfg.sim)
-    sim.qpos[:] = env.sim.qpos
+    sim.qpos[:, 2] = cfg.init_state.base_height
+    sim.qpos[:, 7:] = env.default_joint_pos
     sim.ctrl[:] = env.default_joint_pos
     sim.set_substeps(lambda: None, cfg.decimation)
     for _ in range(20):
@@ -67,7 +72,9 @@ def bench_raw(env, steps: int) -> dict:
         sim.step()
     _sync(env.device)
     seconds = time.perf_counter() - start
-    return _row("raw", env, steps * env.num_envs / seconds, contacts=sim.contacts_per_world(), graph=sim.uses_graph)
+    return _row(
+        "raw_flat", env, steps * env.num_envs / seconds, contacts=sim.contacts_per_world(), graph=sim.uses_graph
+    )
 
 
 def bench_env(env, steps: int) -> dict:
@@ -147,6 +154,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--train_iterations", type=positive_int, default=3)
     parser.add_argument("--cold_start", action="store_true", help="also time a cold start of train.py")
     parser.add_argument("--json", action="store_true", help="one JSON object per row")
+    parser.add_argument("--spinal_checkpoint", help="a1_descending: the frozen spinal actor")
     args = parser.parse_args(argv)
     from hiercpg.registry import get_task
     from hiercpg.sim import resolve_device
@@ -163,6 +171,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     rows = []
     for num_envs in sizes:
         env_cfg = dataclasses.replace(task.make_env_cfg(), num_envs=num_envs)
+        if args.spinal_checkpoint:
+            env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
         env = task.env_class(env_cfg, device)
         raw = bench_raw(env, steps)
         env_row = bench_env(env, steps)

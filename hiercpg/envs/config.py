@@ -12,7 +12,7 @@ from hiercpg.cpg import CpgCfg, PdGains
 from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
 from hiercpg.sim import SimulationCfg
-from hiercpg.terrain import FlatTerrainCfg
+from hiercpg.terrain import FlatTerrainCfg, TerrainCfg
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,16 @@ class TerminationCfg:
     """|roll| or |pitch| above this [rad] is a fall."""
     min_base_height: float = 0.15
     """Trunk height above the terrain below it [m]."""
+
+
+@dataclass(frozen=True)
+class HeightScanCfg:
+    """Terrain heights on a yaw-aligned grid in front of the trunk (17 x 11 points, 0.05 m apart)."""
+
+    x: tuple[float, ...] = tuple(round(0.05 * i, 2) for i in range(17))
+    """Forward offsets from the trunk [m]."""
+    y: tuple[float, ...] = tuple(round(0.05 * (i - 5), 2) for i in range(11))
+    """Lateral offsets [m]."""
 
 
 @dataclass(frozen=True)
@@ -106,4 +116,6 @@ class EnvCfg:
     terminations: TerminationCfg = field(default_factory=TerminationCfg)
     observations: ObservationCfg = field(default_factory=ObservationCfg)
     rewards: RewardCfg = field(default_factory=RewardCfg)
-    terrain: FlatTerrainCfg = field(default_factory=FlatTerrainCfg)
+    terrain: TerrainCfg = field(default_factory=FlatTerrainCfg)
+    height_scan: HeightScanCfg | None = None
+    """None: no height map (phase 1)."""

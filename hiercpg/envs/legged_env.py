@@ -23,7 +23,15 @@ from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import RobotState
 from hiercpg.math import quat_from_euler, quat_rotate_inverse, quat_to_euler, wrap_to_pi, yaw_rotate
 from hiercpg.sim import Simulation
-from hiercpg.terrain import FlatTerrain
+from hiercpg.terrain import Terrain
+
+
+def build_model(cfg: EnvCfg, terrain: Terrain) -> mujoco.MjModel:
+    """The robot MJCF with the task's physics dt and the terrain's geoms."""
+    spec = mujoco.MjSpec.from_file(str(RESOURCES_DIR / cfg.robot_xml))
+    spec.option.timestep = cfg.physics_dt
+    terrain.add_to_spec(spec)
+    return spec.compile()
 
 
 class LeggedEnv(VecEnv):
@@ -44,6 +52,7 @@ class LeggedEnv(VecEnv):
         self.terrain = self._make_terrain()
         self.sim = Simulation(self._build_model(), self.num_envs, device, cfg.sim)
         self._check_joint_order()
+        self.terrain.bind(self.sim.mj_model, self.sim.geom_xpos)
         self.cpg = CentralPatternGenerator(self.num_envs, cfg.cpg, cfg.pd, cfg.physics_dt, cfg.decimation, device)
         self.default_joint_pos = self._nominal_joint_pos()
         self._foot_sensor_cols = self._foot_sensor_columns()
@@ -56,6 +65,7 @@ class LeggedEnv(VecEnv):
         self.descending_action = torch.zeros(n, 8, device=device)
         self.heading_target = torch.zeros(n, device=device)
         self.last_base_pos_w = torch.zeros(n, 3, device=device)
+        self.episode_start_xy = torch.zeros(n, 2, device=device)
         self.reward_terms = [(t.name, t.function, t.weight * self.dt) for t in cfg.rewards.terms if t.weight != 0.0]
         self.episode_sums = {name: torch.zeros(n, device=device) for name, _, _ in self.reward_terms}
         self.extras: dict = {}
@@ -63,25 +73,26 @@ class LeggedEnv(VecEnv):
         ranges = torch.tensor([commands.vx_range, commands.vy_range, commands.yaw_rate_range], device=device)
         self._command_low, self._command_span = ranges[:, 0], ranges[:, 1] - ranges[:, 0]
         self._gravity_w = torch.tensor([0.0, 0.0, -1.0], device=device).expand(self.num_envs, 3)
+        self._scan_points_b = None
+        if cfg.height_scan is not None:
+            grid = torch.cartesian_prod(torch.tensor(cfg.height_scan.x), torch.tensor(cfg.height_scan.y))
+            self._scan_points_b = grid.to(device).unsqueeze(0)  # (1, P, 2), x-major
 
         self.sim.set_substeps(
             lambda: self.cpg.substep(self.sim.data.qpos, self.sim.data.qvel, self.sim.data.ctrl), cfg.decimation
         )
-        self.reset_idx(torch.arange(n, device=device))
+        self._reset_masked(torch.ones(n, dtype=torch.bool, device=device), update_curriculum=False)
         self.state = self._refresh_state()
         self.obs_layout = ObservationLayout(cfg.observations.terms, self.state)
         self.num_obs = self.obs_layout.size
         self._obs = self._compute_observations()
 
     # ----------------------------------------------------------------------------------------- setup
-    def _make_terrain(self) -> FlatTerrain:
-        return FlatTerrain(self.cfg.terrain, self.num_envs, self.device)
+    def _make_terrain(self) -> Terrain:
+        return self.cfg.terrain.make(self.num_envs, self.device)
 
     def _build_model(self) -> mujoco.MjModel:
-        spec = mujoco.MjSpec.from_file(str(RESOURCES_DIR / self.cfg.robot_xml))
-        spec.option.timestep = self.cfg.physics_dt
-        self.terrain.add_to_spec(spec)
-        return spec.compile()
+        return build_model(self.cfg, self.terrain)
 
     def _check_joint_order(self) -> None:
         model = self.sim.mj_model
@@ -116,6 +127,7 @@ class LeggedEnv(VecEnv):
         """
         self._apply_actions((actions * self.cfg.action_scale).clamp(-1.0, 1.0))
         self.cpg.begin_policy_step()
+        self.terrain.place_boxes(self.sim.qpos[:, 0:3])
         self.sim.step()
         self.episode_length_buf += 1
         self.state = self._refresh_state()
@@ -133,7 +145,7 @@ class LeggedEnv(VecEnv):
         self.last_base_pos_w[:] = self.state.base_pos_w
         self._obs = self._compute_observations()
 
-        log = {"Sim/invalid_worlds_per_step": invalid.sum().float()}
+        log = {"Sim/invalid_worlds_per_step": invalid.sum().float(), **self.terrain.log()}
         if finished.pop("count").item() > 0:  # the step's only host sync, after all work is queued
             log.update(finished)
         self.extras = {"time_outs": time_outs, "log": log}
@@ -183,7 +195,13 @@ class LeggedEnv(VecEnv):
         )
 
     def _height_map(self) -> torch.Tensor:
-        return torch.zeros(self.num_envs, 0, device=self.device)
+        """(N, P) terrain heights at the scan points, yaw-aligned with the trunk; P = 0 without a scanner."""
+        if self._scan_points_b is None:
+            return torch.zeros(self.num_envs, 0, device=self.device)
+        base = self.sim.qpos[:, 0:2]
+        yaw = quat_to_euler(self.sim.qpos[:, 3:7])[:, 2]
+        points = base.unsqueeze(1) + yaw_rotate(yaw, self._scan_points_b.expand(self.num_envs, -1, -1))
+        return self.terrain.heights(points)
 
     def _invalid_worlds(self) -> torch.Tensor:
         """Worlds whose state went non-finite or whose MJWarp buffers overflowed; they are reset."""
@@ -230,11 +248,17 @@ class LeggedEnv(VecEnv):
         mask[env_ids] = True
         self._reset_masked(mask)
 
-    def _reset_masked(self, mask: torch.Tensor) -> None:
-        """Reset the envs where mask (N,) is True; fixed-shape ops only (no host sync)."""
+    def _reset_masked(self, mask: torch.Tensor, update_curriculum: bool = True) -> None:
+        """Reset the envs where mask (N,) is True; fixed-shape ops only (no host sync).
+
+        The terrain curriculum first promotes or demotes the finishing envs by the distance they walked.
+        """
         cfg = self.cfg.init_state
         n = self.num_envs
         sim = self.sim
+        walked = torch.linalg.vector_norm(sim.qpos[:, 0:2] - self.episode_start_xy, dim=1)
+        commanded = torch.linalg.vector_norm(self.commands[:, :2], dim=1) * self.cfg.episode_length_s
+        self.terrain.reset(mask, walked, commanded, update_curriculum)
         sim.reset(mask)
 
         def noise(*shape: int) -> torch.Tensor:
@@ -253,6 +277,7 @@ class LeggedEnv(VecEnv):
         self.cpg.reset_masked(mask)
         self.heading_target[:] = torch.where(mask, yaw, self.heading_target)
         self.last_base_pos_w[:] = torch.where(column, qpos[:, 0:3], self.last_base_pos_w)
+        self.episode_start_xy[:] = torch.where(column, xy, self.episode_start_xy)
         self.spinal_action.masked_fill_(column, 0.0)
         self.descending_action.masked_fill_(column, 0.0)
         self.episode_length_buf.masked_fill_(mask, 0)

@@ -1,7 +1,7 @@
 """The A1 tasks of the paper, registered by name."""
 
 from hiercpg.registry import Task, register
-from hiercpg.tasks import a1_spinal
+from hiercpg.tasks import a1_descending, a1_spinal
 
 register(
     Task(
@@ -10,5 +10,14 @@ register(
         a1_spinal.env_cfg,
         a1_spinal.train_cfg,
         "Phase 1: spinal CPG policy (mu, nu of 4 legs) on flat ground",
+    )
+)
+register(
+    Task(
+        "a1_descending",
+        a1_descending.ENV_CLASS,
+        a1_descending.env_cfg,
+        a1_descending.train_cfg,
+        "Phase 2: descending policy (x_off, z_off of 4 legs) over the frozen spinal policy, curriculum terrain",
     )
 )

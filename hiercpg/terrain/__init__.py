@@ -1,5 +1,21 @@
-"""Terrain generation and height queries."""
+"""Terrain generation and exact height queries (flat ground, and the box curriculum of phase 2)."""
 
+from hiercpg.terrain.courses import TERRAIN_TYPES, CourseCfg, make_course, make_course_bank
+from hiercpg.terrain.curriculum import CurriculumTerrain, CurriculumTerrainCfg
 from hiercpg.terrain.flat import FlatTerrain, FlatTerrainCfg
 
-__all__ = ["FlatTerrain", "FlatTerrainCfg"]
+Terrain = FlatTerrain | CurriculumTerrain
+TerrainCfg = FlatTerrainCfg | CurriculumTerrainCfg
+
+__all__ = [
+    "TERRAIN_TYPES",
+    "CourseCfg",
+    "CurriculumTerrain",
+    "CurriculumTerrainCfg",
+    "FlatTerrain",
+    "FlatTerrainCfg",
+    "Terrain",
+    "TerrainCfg",
+    "make_course",
+    "make_course_bank",
+]

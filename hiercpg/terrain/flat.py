@@ -10,15 +10,16 @@ import torch
 
 @dataclass(frozen=True)
 class FlatTerrainCfg:
-    """An infinite plane; envs start on a grid spaced env_spacing apart (they never interact)."""
+    """An infinite plane. Worlds are independent, so every robot starts at the origin."""
 
     friction: float = 1.0
-    env_spacing: float = 0.0
-    """0 puts every robot at the origin: worlds are independent, so nothing needs spreading."""
+
+    def make(self, num_envs: int, device: str) -> FlatTerrain:
+        return FlatTerrain(self, num_envs, device)
 
 
 class FlatTerrain:
-    """The phase-1 terrain: a ground plane in MuJoCo geom group 0."""
+    """The phase-1 terrain: a ground plane in MuJoCo geom group 0 (the terrain group)."""
 
     def __init__(self, cfg: FlatTerrainCfg, num_envs: int, device: str) -> None:
         self.cfg = cfg
@@ -38,6 +39,20 @@ class FlatTerrain:
             group=0,
         )
 
-    def heights(self, points_w: torch.Tensor) -> torch.Tensor:
-        """Ground height under world-frame points (..., 2 or 3) -> (...)."""
-        return torch.zeros(points_w.shape[:-1], device=points_w.device)
+    def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor) -> None:
+        """Nothing moves on flat ground."""
+
+    def heights(self, points_xy: torch.Tensor) -> torch.Tensor:
+        """Ground height under world-frame points (..., 2) -> (...)."""
+        return torch.zeros(points_xy.shape[:-1], device=points_xy.device)
+
+    def place_boxes(self, base_pos_w: torch.Tensor) -> None:
+        """Nothing to place on flat ground."""
+
+    def reset(
+        self, mask: torch.Tensor, distance: torch.Tensor, commanded_distance: torch.Tensor, update_curriculum: bool
+    ) -> None:
+        """No curriculum on flat ground."""
+
+    def log(self) -> dict[str, torch.Tensor]:
+        return {}

@@ -1,0 +1,79 @@
+"""Phase 2: a descending modulation policy over a frozen spinal policy (Sections III-B, III-C).
+
+Each policy step runs the frozen spinal actor on the spinal observation (mu, nu for the CPG) and
+takes the learned action as the foot offsets x_off, z_off of eq. 3-4. The policy observation is the
+spinal observation followed by the height map, so the spinal observation is its first columns.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+from tensordict import TensorDict
+
+from hiercpg import RESOURCES_DIR
+from hiercpg.envs import observations as obs
+from hiercpg.envs import rewards as rew
+from hiercpg.envs.config import SPINAL_REWARDS, EnvCfg, HeightScanCfg, InitStateCfg, ObservationCfg, RewardCfg
+from hiercpg.envs.legged_env import LeggedEnv
+from hiercpg.rl.config import TrainCfg
+from hiercpg.rl.policy import load_actor
+from hiercpg.terrain import CurriculumTerrainCfg, TerrainCfg
+
+DESCENDING_REWARDS: tuple[rew.RewardTerm, ...] = (
+    *(rew.RewardTerm(t.name, t.function, 0.01) if t.name == "feet_contact_forces" else t for t in SPINAL_REWARDS),
+    rew.RewardTerm("feet_stumble", rew.feet_stumble, 1.0),
+    rew.RewardTerm("descending_action", rew.descending_action, 0.001),
+    rew.RewardTerm("feet_vertical_surface", rew.feet_vertical_surface, 1.0),
+)
+"""Table I, phase 2: phase 1's terms with the contact-force weight at 0.01 dt, plus stumble, action and
+vertical-surface penalties (the paper gives no weight for the last; 1 dt per foot here)."""
+
+DESCENDING_TERMS: tuple[obs.ObsTerm, ...] = (
+    *obs.SPINAL_TERMS,
+    obs.ObsTerm("height_map", obs.base_height_over_map, scale=5.0, noise=0.1, group="vision"),
+)
+
+
+@dataclass(frozen=True)
+class DescendingEnvCfg(EnvCfg):
+    """Curriculum terrain, height map, phase-2 rewards and the frozen spinal policy's checkpoint."""
+
+    terrain: TerrainCfg = field(default_factory=CurriculumTerrainCfg)
+    height_scan: HeightScanCfg | None = field(default_factory=HeightScanCfg)
+    observations: ObservationCfg = field(default_factory=lambda: ObservationCfg(terms=DESCENDING_TERMS))
+    rewards: RewardCfg = field(default_factory=lambda: RewardCfg(terms=DESCENDING_REWARDS))
+    init_state: InitStateCfg = field(default_factory=lambda: InitStateCfg(xy_range=0.3))
+    spinal_checkpoint: str = str(RESOURCES_DIR / "policies" / "a1_spinal.pt")
+    """The phase-1 actor (an exported actor file or a training checkpoint of a1_spinal)."""
+    spinal_terms: tuple[obs.ObsTerm, ...] = obs.SPINAL_TERMS
+    """What the spinal actor reads: the first columns of the policy observation."""
+
+
+class DescendingEnv(LeggedEnv):
+    """Actions are x_off, z_off of the 4 legs; mu, nu come from the frozen spinal actor."""
+
+    def __init__(self, cfg: DescendingEnvCfg, device: str, spinal_train_cfg: TrainCfg | None = None) -> None:
+        if cfg.observations.terms[: len(cfg.spinal_terms)] != cfg.spinal_terms:
+            raise ValueError("the descending observation must start with the spinal observation terms")
+        super().__init__(cfg, device)
+        self.spinal_actor = load_actor(
+            cfg.spinal_checkpoint, self._obs, ["spinal"], 8, spinal_train_cfg or TrainCfg(), "a1_spinal", device
+        )
+        self.spinal_actor.requires_grad_(False)
+
+    def _apply_actions(self, actions: torch.Tensor) -> None:
+        with torch.inference_mode():
+            spinal = (self.spinal_actor(self._obs) * self.cfg.action_scale).clamp(-1.0, 1.0)
+        self.spinal_action[:] = spinal
+        self.cpg.set_spinal_action(spinal)
+        self.descending_action[:] = actions
+        self.cpg.set_descending_action(actions)
+
+    def _compute_observations(self) -> TensorDict:
+        groups = super()._compute_observations()
+        # The spinal actor sees exactly what it saw in phase 1 (noise included while training).
+        spinal_columns = self.obs_layout.slices[self.cfg.spinal_terms[-1].name].stop
+        groups["spinal"] = groups["policy"][:, :spinal_columns]
+        return groups

@@ -1,0 +1,114 @@
+"""Course generation: each terrain tile is a row of box columns along +x, described by plain arrays.
+
+A course is C columns, each `column_length` long in x, with two lateral halves (y >= 0 and y < 0)
+whose tops may differ (random uneven ground). Column starts need not be contiguous: the space
+between two columns is a gap. Everything here is numpy and deterministic given a seed, so tests
+can check heights, gap widths and step sizes directly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+TERRAIN_TYPES = ("stairs_up", "stairs_down", "platforms", "gaps", "uneven")
+
+
+@dataclass(frozen=True)
+class CourseCfg:
+    """Geometry of the courses and how each type's difficulty scales from level 0 to the top level."""
+
+    column_length: float = 0.31
+    """x extent of one box column = the stair step width [m]."""
+    course_length: float = 45.0
+    """Total course length [m]: more than 20 s at 2 m/s, so no robot runs out of terrain."""
+    start_length: float = 1.24
+    """Flat start zone before the first feature [m] (a multiple of column_length)."""
+    num_steps: int = 10
+    """Stairs per staircase."""
+    step_height: tuple[float, float] = (0.05, 0.18)
+    """Stair riser height from level 0 to the top level [m]."""
+    platform_height: tuple[float, float] = (0.05, 0.50)
+    """Height of the high obstacles [m]."""
+    platform_columns: int = 3
+    """Obstacle length in columns (3 x 0.31 = 0.93 m)."""
+    platform_spacing_columns: int = 8
+    """Flat columns between two obstacles."""
+    gap_width: tuple[float, float] = (0.05, 0.50)
+    """Gap width [m]."""
+    gap_spacing_columns: int = 4
+    """Columns of ground between two gaps (4 x 0.31 = 1.24 m)."""
+    uneven_amplitude: tuple[float, float] = (0.02, 0.10)
+    """Random heights of the uneven ground are uniform in +-amplitude [m]."""
+
+
+def _lerp(bounds: tuple[float, float], difficulty: float) -> float:
+    return bounds[0] + (bounds[1] - bounds[0]) * difficulty
+
+
+def make_course(kind: str, difficulty: float, cfg: CourseCfg, rng: np.random.Generator) -> np.ndarray:
+    """Columns (C, 3) of one course: x start, top of the y >= 0 half, top of the y < 0 half [m]."""
+    if kind not in TERRAIN_TYPES:
+        raise ValueError(f"unknown terrain type '{kind}' (known: {', '.join(TERRAIN_TYPES)})")
+    length = cfg.column_length
+    starts: list[float] = []
+    tops: list[tuple[float, float]] = []
+
+    def flat_until(x: float, end: float, height: float) -> float:
+        while x < end - 1e-9:
+            starts.append(x)
+            tops.append((height, height))
+            x += length
+        return x
+
+    x = 0.0
+    if kind in ("stairs_up", "stairs_down"):
+        rise = _lerp(cfg.step_height, difficulty)
+        top = cfg.num_steps * rise
+        sign = 1.0 if kind == "stairs_up" else -1.0
+        height = 0.0 if sign > 0 else top
+        x = flat_until(x, cfg.start_length, height)
+        for _ in range(cfg.num_steps):
+            height += sign * rise
+            x = flat_until(x, x + length, height)
+        flat_until(x, cfg.course_length, height)
+    elif kind == "platforms":
+        obstacle = _lerp(cfg.platform_height, difficulty)
+        x = flat_until(x, cfg.start_length, 0.0)
+        while x < cfg.course_length:
+            x = flat_until(x, x + cfg.platform_columns * length, obstacle)
+            x = flat_until(x, x + cfg.platform_spacing_columns * length, 0.0)
+    elif kind == "gaps":
+        gap = _lerp(cfg.gap_width, difficulty)
+        x = flat_until(x, cfg.start_length, 0.0)
+        while x < cfg.course_length:
+            x += gap
+            x = flat_until(x, x + cfg.gap_spacing_columns * length, 0.0)
+    else:  # uneven
+        amplitude = _lerp(cfg.uneven_amplitude, difficulty)
+        x = flat_until(x, cfg.start_length, 0.0)
+        while x < cfg.course_length:
+            starts.append(x)
+            tops.append(tuple(rng.uniform(-amplitude, amplitude, 2)))
+            x += length
+    return np.column_stack([np.array(starts), np.array(tops)])
+
+
+def make_course_bank(cfg: CourseCfg, num_levels: int, variants: int, seed: int) -> np.ndarray:
+    """All courses, (types, levels, variants, C, 3), padded with columns at +inf (no terrain)."""
+    rng = np.random.default_rng(seed)
+    courses = [
+        [
+            [make_course(kind, level / max(num_levels - 1, 1), cfg, rng) for _ in range(variants)]
+            for level in range(num_levels)
+        ]
+        for kind in TERRAIN_TYPES
+    ]
+    width = max(c.shape[0] for per_type in courses for per_level in per_type for c in per_level)
+    bank = np.full((len(TERRAIN_TYPES), num_levels, variants, width, 3), np.inf, dtype=np.float32)
+    for t, per_type in enumerate(courses):
+        for level, per_level in enumerate(per_type):
+            for v, course in enumerate(per_level):
+                bank[t, level, v, : course.shape[0]] = course
+    return bank

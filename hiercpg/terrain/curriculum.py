@@ -1,0 +1,165 @@
+"""Curriculum terrain built from boxes that each world places for itself.
+
+Every world holds the same small pool of static box geoms. Each policy step, `place_boxes` moves a
+world's pool onto the columns of its own course around its robot (a treadmill: the pool follows the
+robot), by writing the per-world `geom_xpos` that MuJoCo Warp never rewrites for static geoms. So
+each world tests only `2 * window_columns` terrain boxes in its broadphase, however long the course
+and however many levels and types the curriculum has.
+
+Rows of the curriculum are difficulty levels, columns are terrain types (TERRAIN_TYPES); the
+promotion rules are legged_gym's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import torch
+
+from hiercpg.terrain.courses import TERRAIN_TYPES, CourseCfg, make_course_bank
+
+PARKED_Z = -100.0
+"""Where unused boxes wait, far below everything."""
+
+
+@dataclass(frozen=True)
+class CurriculumTerrainCfg:
+    """Curriculum grid, box pool and promotion rules."""
+
+    courses: CourseCfg = field(default_factory=CourseCfg)
+    num_levels: int = 10
+    """Rows: difficulty 0 .. 1 in num_levels steps."""
+    variants: int = 8
+    """Random courses per (type, level) (they differ for uneven ground)."""
+    max_init_level: int = 4
+    """Envs start on levels 0 .. max_init_level."""
+    window_columns: int = 12
+    """Columns placed around each robot (from window_behind metres behind the trunk)."""
+    window_behind: float = 1.0
+    half_width: float = 2.0
+    """Lateral half-width of the walkway [m]; each column is two boxes of this width."""
+    box_half_height: float = 1.0
+    pit_depth: float = 1.0
+    """Height reported below the previous column's top where there is no box (gaps, off the walkway)."""
+    promote_distance: float = 4.5
+    """Promote a robot that got further than this from its start [m] (half a tile of 9 m)."""
+    demote_fraction: float = 0.5
+    """Demote one that covered less than this fraction of its commanded distance."""
+    friction: float = 1.0
+    seed: int = 0
+    curriculum: bool = True
+
+    def make(self, num_envs: int, device: str) -> CurriculumTerrain:
+        return CurriculumTerrain(self, num_envs, device)
+
+
+class CurriculumTerrain:
+    """Per-env courses (type, level, variant), box placement, exact heights and the level curriculum."""
+
+    def __init__(self, cfg: CurriculumTerrainCfg, num_envs: int, device: str) -> None:
+        self.cfg = cfg
+        self.num_envs = num_envs
+        self.device = device
+        bank = make_course_bank(cfg.courses, cfg.num_levels, cfg.variants, cfg.seed)
+        self.bank = torch.from_numpy(bank).to(device)  # (types, levels, variants, C, 3)
+        self.num_types = len(TERRAIN_TYPES)
+        self.types = torch.arange(num_envs, device=device) % self.num_types
+        self.levels = torch.randint(0, cfg.max_init_level + 1, (num_envs,), device=device)
+        self.variants = torch.randint(0, cfg.variants, (num_envs,), device=device)
+        self.columns = self._courses_of(self.types, self.levels, self.variants)
+        self.env_origins_w = torch.zeros(num_envs, 3, device=device)
+        self.env_origins_w[:, 0] = 0.5
+        self._box_ids: torch.Tensor | None = None
+        self._geom_xpos: torch.Tensor | None = None
+
+    # --------------------------------------------------------------------------------- model
+    def add_to_spec(self, spec: mujoco.MjSpec) -> None:
+        """The box pool: 2 x window_columns static boxes (terrain: contype 1, conaffinity 0, group 0)."""
+        c = self.cfg
+        size = [c.courses.column_length / 2, c.half_width / 2, c.box_half_height]
+        for k in range(2 * c.window_columns):
+            spec.worldbody.add_geom(
+                name=f"terrain_box_{k}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=size,
+                pos=[0.0, 0.0, PARKED_Z - 10.0 * k],
+                contype=1,
+                conaffinity=0,
+                friction=[c.friction, 0.005, 0.0001],
+                group=0,
+            )
+
+    def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor) -> None:
+        """Remember the pool's geom ids and the per-world geom_xpos view to write into."""
+        ids = [
+            mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_GEOM, f"terrain_box_{k}")
+            for k in range(2 * self.cfg.window_columns)
+        ]
+        self._box_ids = torch.tensor(ids, device=self.device)
+        self._geom_xpos = geom_xpos
+
+    # ------------------------------------------------------------------------------ geometry
+    def _courses_of(self, types: torch.Tensor, levels: torch.Tensor, variants: torch.Tensor) -> torch.Tensor:
+        return self.bank[types, levels, variants]
+
+    def _column_index(self, x: torch.Tensor) -> torch.Tensor:
+        """Index (N, P) of the last column starting at or before x (N, P); -1 before the first."""
+        starts = self.columns[..., 0].contiguous()
+        return torch.searchsorted(starts, x.contiguous(), right=True) - 1
+
+    def heights(self, points_xy: torch.Tensor) -> torch.Tensor:
+        """Terrain height under world-frame points of each env: (N, P, 2) -> (N, P), or (N, 2) -> (N,)."""
+        single = points_xy.dim() == 2
+        points = points_xy.unsqueeze(1) if single else points_xy
+        x, y = points[..., 0], points[..., 1]
+        index = self._column_index(x).clamp(min=0)
+        column = torch.gather(self.columns, 1, index.unsqueeze(-1).expand(*index.shape, 3))
+        top = torch.where(y >= 0.0, column[..., 1], column[..., 2])
+        inside = (x >= column[..., 0]) & (x < column[..., 0] + self.cfg.courses.column_length)
+        inside &= y.abs() < self.cfg.half_width
+        heights = torch.where(inside, top, torch.maximum(column[..., 1], column[..., 2]) - self.cfg.pit_depth)
+        return heights.squeeze(1) if single else heights
+
+    def place_boxes(self, base_pos_w: torch.Tensor) -> None:
+        """Move each world's box pool onto the window of its course around its robot (no host sync)."""
+        c = self.cfg
+        first = self._column_index((base_pos_w[:, 0] - c.window_behind).unsqueeze(1)).clamp(min=0)
+        index = (first + torch.arange(c.window_columns, device=self.device)).clamp(max=self.columns.shape[1] - 1)
+        column = torch.gather(self.columns, 1, index.unsqueeze(-1).expand(-1, -1, 3))  # (N, W, 3)
+        valid = torch.isfinite(column[..., 0])
+        cx = torch.where(valid, column[..., 0] + c.courses.column_length / 2, 0.0)
+        left = torch.stack([cx, torch.full_like(cx, c.half_width / 2), column[..., 1] - c.box_half_height], dim=-1)
+        right = torch.stack([cx, torch.full_like(cx, -c.half_width / 2), column[..., 2] - c.box_half_height], dim=-1)
+        boxes = torch.cat([left, right], dim=1)  # (N, 2W, 3)
+        boxes[..., 2] = torch.where(torch.cat([valid, valid], dim=1), boxes[..., 2], PARKED_Z)
+        self._geom_xpos[:, self._box_ids] = boxes
+
+    # ----------------------------------------------------------------------------- curriculum
+    def reset(
+        self, mask: torch.Tensor, distance: torch.Tensor, commanded_distance: torch.Tensor, update_curriculum: bool
+    ) -> None:
+        """legged_gym's rule at episode end, then a fresh course for the envs in mask."""
+        c = self.cfg
+        if c.curriculum and update_curriculum:
+            up = distance > c.promote_distance
+            down = (distance < c.demote_fraction * commanded_distance) & ~up
+            level = self.levels + up.long() - down.long()
+            # Robots that solved the top level go to a random level, so the top rows never fill up.
+            level = torch.where(level >= c.num_levels, torch.randint_like(level, 0, c.num_levels), level.clamp(min=0))
+            self.levels[:] = torch.where(mask, level, self.levels)
+        self.variants[:] = torch.where(mask, torch.randint_like(self.variants, 0, c.variants), self.variants)
+        self.columns[:] = torch.where(
+            mask.view(-1, 1, 1), self._courses_of(self.types, self.levels, self.variants), self.columns
+        )
+
+    def log(self) -> dict[str, torch.Tensor]:
+        """Mean level per type (device tensors)."""
+        levels = self.levels.float()
+        stats = {}
+        for t, name in enumerate(TERRAIN_TYPES):
+            on_type = (self.types == t).float()
+            stats[f"Curriculum/level_{name}"] = (levels * on_type).sum() / on_type.sum().clamp(min=1.0)
+        top_rows = (self.levels >= self.cfg.num_levels - 3).float().mean()
+        stats["Curriculum/share_top3_rows"] = top_rows
+        return stats
