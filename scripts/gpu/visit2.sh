@@ -9,7 +9,7 @@ command -v nvidia-smi >/dev/null && mkdir -p ~/.cache/warp && tar xzf .gpu/warp_
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader > "$OUT/summary.txt"
 latest() { ls "$1"/model_*.pt | awk -F'model_' '{print $NF" "$0}' | sort -n | tail -1 | cut -d' ' -f2; }
 
-timeout "${T_SPINAL:-150}" python train.py --task a1_spinal --num_envs "$N" --max_iterations 3000 --headless \
+timeout "${T_SPINAL:-140}" python train.py --task a1_spinal --num_envs "$N" --max_iterations 3000 --headless \
   --resume --checkpoint .gpu/model_450.pt --run_name gpu_resume > spinal_train.log 2>&1
 spinal_run=$(ls -d logs/a1_spinal/*_gpu_resume | tail -1)
 spinal_model=$(latest "$spinal_run")
@@ -20,15 +20,15 @@ cp "$OUT/a1_spinal.pt" logs/a1_spinal_actor.pt  # stays on the machine for a fol
 
 ( timeout "${T_EVAL:-200}" python -m hiercpg.eval --task a1_spinal --checkpoint "$OUT/a1_spinal.pt" \
     --num_envs "${EVAL_ENVS:-100}" --json 2>&1 | grep '^{' > "$OUT/eval_spinal.jsonl" ) &
-timeout "${T_DESC:-220}" python train.py --task a1_descending --num_envs "$N" --max_iterations 3000 --headless \
+timeout "${T_DESC:-200}" python train.py --task a1_descending --num_envs "$N" --max_iterations 3000 --headless \
   --spinal_checkpoint "$OUT/a1_spinal.pt" --run_name gpu > desc_train.log 2>&1
 wait
 desc_run=$(ls -d logs/a1_descending/*_gpu | tail -1)
 echo "descending: $(latest "$desc_run")" | tee -a "$OUT/summary.txt"
 
-timeout "${T_BENCH:-100}" python -m hiercpg.bench --task a1_spinal ${BENCH_SIZES:+--num_envs $BENCH_SIZES} --json \
+timeout "${T_BENCH:-90}" python -m hiercpg.bench --task a1_spinal ${BENCH_SIZES:+--num_envs $BENCH_SIZES} --json \
   2>&1 | grep '^{' > "$OUT/bench.jsonl"
-timeout "${T_BENCH2:-45}" python -m hiercpg.bench --task a1_descending --num_envs "${BENCH_DESC:-4096}" --json \
+timeout "${T_BENCH2:-40}" python -m hiercpg.bench --task a1_descending --num_envs "${BENCH_DESC:-4096}" --json \
   --spinal_checkpoint "$OUT/a1_spinal.pt" 2>&1 | grep '^{' >> "$OUT/bench.jsonl"
 
 pack() {  # run folder -> tgz with config, events, the log and the two newest checkpoints

@@ -1,0 +1,108 @@
+"""Curriculum terrain: course geometry per type and level, exact heights vs MuJoCo ray casts, curriculum rules."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from hiercpg import A1_XML
+from hiercpg.terrain import TERRAIN_TYPES, CourseCfg, CurriculumTerrainCfg, make_course
+
+CFG = CourseCfg()
+
+
+def course(kind: str, difficulty: float, seed: int = 0) -> np.ndarray:
+    return make_course(kind, difficulty, CFG, np.random.default_rng(seed))
+
+
+@pytest.mark.parametrize("difficulty", [0.0, 0.5, 1.0])
+def test_stairs_have_the_step_width_and_height_of_their_level(difficulty: float) -> None:
+    rise = CFG.step_height[0] + (CFG.step_height[1] - CFG.step_height[0]) * difficulty
+    for kind, sign in (("stairs_up", 1.0), ("stairs_down", -1.0)):
+        columns = course(kind, difficulty)
+        assert np.allclose(np.diff(columns[:, 0]), CFG.column_length)  # contiguous 0.31 m treads
+        steps = np.diff(columns[:, 1])
+        risers = steps[np.abs(steps) > 1e-6]
+        assert len(risers) == CFG.num_steps and np.allclose(risers, sign * rise, atol=1e-6)
+        assert np.allclose(columns[:, 1], columns[:, 2])  # level across the walkway
+    assert course("stairs_up", 1.0)[:, 1].max() == pytest.approx(CFG.num_steps * 0.18)
+
+
+def test_gap_widths_follow_the_level() -> None:
+    for difficulty, width in ((0.0, 0.05), (0.5, 0.275), (1.0, 0.5)):
+        starts = course("gaps", difficulty)[:, 0]
+        spacing = np.diff(starts)
+        gaps = spacing[spacing > CFG.column_length + 1e-6] - CFG.column_length
+        assert len(gaps) > 10 and np.allclose(gaps, width, atol=1e-5)
+
+
+def test_platform_heights_and_uneven_amplitude() -> None:
+    assert course("platforms", 1.0)[:, 1].max() == pytest.approx(0.5)
+    assert course("platforms", 0.0)[:, 1].max() == pytest.approx(0.05)
+    uneven = course("uneven", 1.0, seed=3)[:, 1:]
+    assert np.abs(uneven).max() <= 0.10 + 1e-9 and uneven.std() > 0.03
+    assert not np.allclose(uneven[:, 0], uneven[:, 1])  # left and right halves differ
+    assert np.abs(course("uneven", 0.0)[:, 1:]).max() <= 0.02 + 1e-9
+    for kind in TERRAIN_TYPES:  # every course starts flat at its start height and covers the whole length
+        columns = course(kind, 1.0)
+        assert columns[-1, 0] + CFG.column_length >= CFG.course_length - 1e-6
+        assert np.allclose(columns[:4, 1], columns[0, 1])
+
+
+def test_heights_agree_with_mujoco_ray_casts() -> None:
+    cfg = dataclasses.replace(CurriculumTerrainCfg(), max_init_level=9)
+    terrain = cfg.make(5, "cpu")  # one env per type
+    spec = mujoco.MjSpec.from_file(str(A1_XML))
+    terrain.add_to_spec(spec)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)  # box orientations; positions come from place_boxes below
+    ids = [model.geom(f"terrain_box_{k}").id for k in range(2 * cfg.window_columns)]
+    geom_xpos = torch.zeros(5, model.ngeom, 3)
+    terrain.bind(model, geom_xpos)
+    rng = np.random.default_rng(1)
+    robot_group = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # rays see group 0 (terrain) only
+    for env in range(5):
+        base_x = rng.uniform(0.5, 6.0)
+        base = torch.tensor([[base_x, 0.0, 1.0]]).expand(5, 3).contiguous()
+        terrain.place_boxes(base)
+        data.geom_xpos[ids] = geom_xpos[env, ids].numpy()
+        points = torch.tensor(np.column_stack([base_x + rng.uniform(-0.5, 1.5, 60), rng.uniform(-1.0, 1.0, 60)]),
+                              dtype=torch.float32)
+        expected = terrain.heights(points.unsqueeze(0).expand(5, -1, -1))[env].numpy()
+        geomid = np.zeros(1, dtype=np.int32)
+        for (x, y), h in zip(points.numpy(), expected, strict=True):
+            dist = mujoco.mj_ray(model, data, np.array([x, y, 5.0]), np.array([0.0, 0.0, -1.0]), robot_group, 1,
+                                 -1, geomid)
+            if dist < 0:  # nothing below: a gap or beyond the walkway, reported as a pit
+                assert h < terrain.columns[env, :, 1:].max().item()
+            else:
+                assert 5.0 - dist == pytest.approx(h, abs=1e-4), (TERRAIN_TYPES[env], x, y)
+
+
+def test_curriculum_promotes_demotes_and_wraps() -> None:
+    cfg = dataclasses.replace(CurriculumTerrainCfg(), max_init_level=0)
+    terrain = cfg.make(6, "cpu")
+    terrain.levels[:] = torch.tensor([0, 3, 3, 9, 5, 5])
+    distance = torch.tensor([5.0, 5.0, 1.0, 6.0, 3.0, 9.0])
+    commanded = torch.full((6,), 10.0)  # demote below 5 m unless promoted
+    mask = torch.tensor([True, True, True, True, True, False])
+    terrain.reset(mask, distance, commanded, update_curriculum=True)
+    levels = terrain.levels.tolist()
+    assert levels[0] == 1 and levels[1] == 4  # walked more than half a tile: up
+    assert levels[2] == 2 and levels[4] == 4  # walked less than half the commanded distance: down
+    assert 0 <= levels[3] < cfg.num_levels  # solved the top level: sent to a random level
+    assert levels[5] == 5  # not resetting: unchanged
+    assert torch.equal(terrain.columns[1], terrain.bank[terrain.types[1], 4, terrain.variants[1]])
+    stats = terrain.log()
+    assert set(stats) == {f"Curriculum/level_{t}" for t in TERRAIN_TYPES} | {"Curriculum/share_top3_rows"}
+
+
+def test_initial_levels_are_capped() -> None:
+    terrain = dataclasses.replace(CurriculumTerrainCfg(), max_init_level=2).make(200, "cpu")
+    assert terrain.levels.max() <= 2 and terrain.levels.min() >= 0
+    assert set(terrain.types.tolist()) == set(range(len(TERRAIN_TYPES)))
