@@ -67,11 +67,13 @@ def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--task", "a1_nope"], "unknown task 'a1_nope'; known tasks: a1_spinal"),
+        (["--task", "a1_nope"], "unknown task 'a1_nope'; known tasks: a1_descending, a1_spinal"),
         (["--num_envs", "0"], "must be at least 1"),
         (["--bogus_flag"], "unrecognized arguments: --bogus_flag"),
         (["--resume", "--checkpoint", "/nonexistent/model_5.pt"], "does not exist"),
         (["--device", "tpu"], "unknown device"),
+        (["--task", "a1_descending", "--spinal_checkpoint", "/nonexistent/a1_spinal.pt"], "does not exist"),
+        (["--spinal_checkpoint", "x.pt"], "applies to a1_descending"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path: Path, args: list[str], message: str) -> None:

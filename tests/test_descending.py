@@ -1,0 +1,108 @@
+"""Phase 2: the frozen spinal actor, the hierarchical step, the height map and clear checkpoint errors."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from hiercpg import ROOT_DIR
+from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
+from hiercpg.envs.legged_env import LeggedEnv
+from hiercpg.rl.checkpoints import CheckpointError
+from hiercpg.rl.config import TrainCfg
+from hiercpg.rl.policy import make_actor, save_actor
+from hiercpg.terrain import CurriculumTerrainCfg
+from tests.conftest import small_cfg
+
+
+@pytest.fixture(scope="module")
+def spinal_file(tmp_path_factory: pytest.TempPathFactory, cpu_device: str) -> Path:
+    """A randomly initialised spinal actor saved the way export does it."""
+    env = LeggedEnv(small_cfg(1), cpu_device)
+    torch.manual_seed(0)
+    actor = make_actor(env.get_observations(), ["policy"], 8, TrainCfg())
+    path = tmp_path_factory.mktemp("policies") / "a1_spinal.pt"
+    save_actor(actor, path, "a1_spinal", env.num_obs, env.num_actions)
+    return path
+
+
+def descending_cfg(spinal: Path, num_envs: int = 5) -> DescendingEnvCfg:
+    return dataclasses.replace(DescendingEnvCfg(), num_envs=num_envs, spinal_checkpoint=str(spinal))
+
+
+def test_observation_groups_and_the_spinal_slice(spinal_file: Path, cpu_device: str) -> None:
+    env = DescendingEnv(descending_cfg(spinal_file), cpu_device)
+    obs = env.get_observations()
+    assert env.num_obs == 64 + 17 * 11 and obs["policy"].shape == (5, 251)
+    assert torch.equal(obs["spinal"], obs["policy"][:, :64])
+    assert env.num_actions == 8
+
+
+def test_actions_drive_the_offsets_and_the_spinal_actor_drives_the_cpg(spinal_file: Path, cpu_device: str) -> None:
+    env = DescendingEnv(descending_cfg(spinal_file), cpu_device)
+    spinal_obs = env.get_observations()["spinal"].clone()
+    env.step(torch.full((5, 8), 4.0))  # x 0.25 -> +1: the top of both offset ranges
+    cfg = env.cfg.cpg
+    assert torch.allclose(env.cpg.x_off, torch.full((5, 4), cfg.x_offset_range[1]))
+    assert torch.allclose(env.cpg.z_off, torch.full((5, 4), cfg.z_offset_range[1]))
+    with torch.inference_mode():
+        expected = (env.spinal_actor(env._obs.__class__({"spinal": spinal_obs}, batch_size=[5])) * 0.25).clamp(-1, 1)
+    assert torch.allclose(env.spinal_action, expected, atol=1e-6)
+
+
+def test_height_map_matches_the_terrain_in_front_of_the_robot(spinal_file: Path, cpu_device: str) -> None:
+    env = DescendingEnv(descending_cfg(spinal_file), cpu_device)
+    env.sim.qpos[:, 0] = 1.0  # stairs start at 1.24 m: the scan (x = 1.0 .. 1.8) sees flat, then risers
+    env.sim.qpos[:, 3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
+    heights = env._height_map().view(5, 17, 11)
+    stairs_up = env.terrain.types == 0
+    row = heights[stairs_up][0, :, 5]
+    assert torch.allclose(row[:5], torch.zeros(5))  # x = 1.00 .. 1.20: start zone
+    assert (torch.diff(row) >= -1e-6).all() and row[-1] > 0  # climbing
+
+
+def test_a_training_iteration_leaves_the_spinal_actor_unchanged(spinal_file: Path, tmp_path: Path) -> None:
+    before = torch.load(spinal_file, weights_only=True)["actor_state_dict"]
+    result = subprocess.run(
+        [sys.executable, str(ROOT_DIR / "train.py"), "--task", "a1_descending", "--num_envs", "5",
+         "--max_iterations", "1", "--device", "cpu", "--log_root", str(tmp_path), "--spinal_checkpoint",
+         str(spinal_file)],
+        capture_output=True, text=True, timeout=600, cwd=ROOT_DIR,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    (run,) = list((tmp_path / "a1_descending").iterdir())
+    saved = torch.load(run / "model_0.pt", weights_only=True)
+    assert saved["actor_state_dict"]["mlp.0.weight"].shape == (512, 251)  # the learner is the descending actor
+    after = torch.load(spinal_file, weights_only=True)["actor_state_dict"]
+    assert all(torch.equal(before[k], after[k]) for k in before)
+
+
+def test_frozen_actor_gets_no_gradient(spinal_file: Path, cpu_device: str) -> None:
+    env = DescendingEnv(descending_cfg(spinal_file, 2), cpu_device)
+    assert all(not p.requires_grad for p in env.spinal_actor.parameters())
+    assert not env.spinal_actor.training
+
+
+def test_missing_or_mismatched_spinal_checkpoint_is_a_clear_error(tmp_path: Path, cpu_device: str) -> None:
+    with pytest.raises(CheckpointError, match="does not exist"):
+        DescendingEnv(descending_cfg(tmp_path / "nope.pt", 1), cpu_device)
+    env = LeggedEnv(small_cfg(1), cpu_device)
+    wrong = make_actor(env.get_observations(), ["policy"], 6, TrainCfg())  # 6 actions instead of 8
+    save_actor(wrong, tmp_path / "wrong.pt", "a1_spinal", 64, 6)
+    with pytest.raises(CheckpointError, match="sizes 64/6"):
+        DescendingEnv(descending_cfg(tmp_path / "wrong.pt", 1), cpu_device)
+
+
+def test_curriculum_terrain_has_every_type(spinal_file: Path, cpu_device: str) -> None:
+    cfg = dataclasses.replace(descending_cfg(spinal_file, 10), terrain=CurriculumTerrainCfg(max_init_level=9))
+    env = DescendingEnv(cfg, cpu_device)
+    assert set(env.terrain.types.tolist()) == set(range(5))
+    for _ in range(3):
+        _, rewards, _, extras = env.step(torch.zeros(10, 8))
+        assert torch.isfinite(rewards).all()
+    assert "Curriculum/level_gaps" in extras["log"]
