@@ -69,10 +69,26 @@ def test_height_map_matches_the_terrain_in_front_of_the_robot(spinal_file: Path,
 def test_a_training_iteration_leaves_the_spinal_actor_unchanged(spinal_file: Path, tmp_path: Path) -> None:
     before = torch.load(spinal_file, weights_only=True)["actor_state_dict"]
     result = subprocess.run(
-        [sys.executable, str(ROOT_DIR / "train.py"), "--task", "a1_descending", "--num_envs", "5",
-         "--max_iterations", "1", "--device", "cpu", "--log_root", str(tmp_path), "--spinal_checkpoint",
-         str(spinal_file)],
-        capture_output=True, text=True, timeout=600, cwd=ROOT_DIR,
+        [
+            sys.executable,
+            str(ROOT_DIR / "train.py"),
+            "--task",
+            "a1_descending",
+            "--num_envs",
+            "5",
+            "--max_iterations",
+            "1",
+            "--device",
+            "cpu",
+            "--log_root",
+            str(tmp_path),
+            "--spinal_checkpoint",
+            str(spinal_file),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=ROOT_DIR,
     )
     assert result.returncode == 0, result.stderr[-2000:]
     (run,) = list((tmp_path / "a1_descending").iterdir())

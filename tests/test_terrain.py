@@ -71,13 +71,15 @@ def test_heights_agree_with_mujoco_ray_casts() -> None:
         base = torch.tensor([[base_x, 0.0, 1.0]]).expand(5, 3).contiguous()
         terrain.place_boxes(base)
         data.geom_xpos[ids] = geom_xpos[env, ids].numpy()
-        points = torch.tensor(np.column_stack([base_x + rng.uniform(-0.5, 1.5, 60), rng.uniform(-1.0, 1.0, 60)]),
-                              dtype=torch.float32)
+        points = torch.tensor(
+            np.column_stack([base_x + rng.uniform(-0.5, 1.5, 60), rng.uniform(-1.0, 1.0, 60)]), dtype=torch.float32
+        )
         expected = terrain.heights(points.unsqueeze(0).expand(5, -1, -1))[env].numpy()
         geomid = np.zeros(1, dtype=np.int32)
         for (x, y), h in zip(points.numpy(), expected, strict=True):
-            dist = mujoco.mj_ray(model, data, np.array([x, y, 5.0]), np.array([0.0, 0.0, -1.0]), robot_group, 1,
-                                 -1, geomid)
+            dist = mujoco.mj_ray(
+                model, data, np.array([x, y, 5.0]), np.array([0.0, 0.0, -1.0]), robot_group, 1, -1, geomid
+            )
             if dist < 0:  # nothing below: a gap or beyond the walkway, reported as a pit
                 assert h < terrain.columns[env, :, 1:].max().item()
             else:
