@@ -2,7 +2,9 @@
 
     python -m hiercpg.plot RUN_DIR [RUN_DIR ...] --out curve.png [--tags Train/mean_reward ...]
 
-Several run folders (a run and its resumed continuation) are drawn as one curve over iterations.
+Several run folders (a run and its resumed continuations) are drawn as separate segments over the
+iteration axis. rsl_rl's episode statistics restart after a resume (they only count episodes that
+finish in the new process), so a resumed segment ramps up at its start.
 """
 
 from __future__ import annotations
@@ -14,19 +16,14 @@ from hiercpg.cli import ArgumentParser, fail
 DEFAULT_TAGS = ("Train/mean_reward", "Train/mean_episode_length", "Episode_Reward/linear_velocity")
 
 
-def read_scalars(run_dirs: list[Path], tags: list[str]) -> dict[str, list[tuple[int, float]]]:
-    """(iteration, value) series per tag, merged over the runs in order."""
+def read_scalars(run_dir: Path, tags: list[str]) -> dict[str, list[tuple[int, float]]]:
+    """(iteration, value) series per tag of one run folder."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    series: dict[str, dict[int, float]] = {tag: {} for tag in tags}
-    for run in run_dirs:
-        accumulator = EventAccumulator(str(run), size_guidance={"scalars": 0})
-        accumulator.Reload()
-        available = set(accumulator.Tags()["scalars"])
-        for tag in tags:
-            if tag in available:
-                series[tag].update({event.step: event.value for event in accumulator.Scalars(tag)})
-    return {tag: sorted(points.items()) for tag, points in series.items() if points}
+    accumulator = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
+    accumulator.Reload()
+    available = set(accumulator.Tags()["scalars"])
+    return {tag: [(e.step, e.value) for e in accumulator.Scalars(tag)] for tag in tags if tag in available}
 
 
 def main(argv: list[str] | None = None) -> Path:
@@ -40,20 +37,25 @@ def main(argv: list[str] | None = None) -> Path:
     for run in args.runs:
         if not run.is_dir():
             fail(f"run folder '{run}' does not exist")
-    series = read_scalars(args.runs, args.tags)
-    if not series:
+    runs = [read_scalars(run, args.tags) for run in args.runs]
+    tags = [tag for tag in args.tags if any(tag in run for run in runs)]
+    if not tags:
         fail(f"none of the tags {args.tags} is in {', '.join(map(str, args.runs))}")
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(series), 1, figsize=(7, 2.4 * len(series)), sharex=True, squeeze=False)
-    for ax, (tag, points) in zip(axes[:, 0], series.items(), strict=True):
-        steps, values = zip(*points, strict=True)
-        ax.plot(steps, values, linewidth=1.2)
+    fig, axes = plt.subplots(len(tags), 1, figsize=(7, 2.2 * len(tags)), sharex=True, squeeze=False)
+    for ax, tag in zip(axes[:, 0], tags, strict=True):
+        for path, run in zip(args.runs, runs, strict=True):
+            if tag in run:
+                steps, values = zip(*run[tag], strict=True)
+                ax.plot(steps, values, linewidth=1.2, label=path.name)
         ax.set_ylabel(tag.split("/")[-1], fontsize=8)
         ax.grid(alpha=0.3)
+    if len(runs) > 1:
+        axes[0, 0].legend(fontsize=7)
     axes[-1, 0].set_xlabel("PPO iteration")
     if args.title:
         fig.suptitle(args.title, fontsize=10)
