@@ -135,3 +135,25 @@ def test_rewards_are_the_explicit_table(env: LeggedEnv) -> None:
 def test_bad_num_envs_is_a_clear_error(cpu_device: str) -> None:
     with pytest.raises(ValueError, match="num_envs"):
         LeggedEnv(dataclasses.replace(small_cfg(1), num_envs=0), cpu_device)
+
+
+def test_nonfinite_world_is_reset_and_counted(cpu_device: str) -> None:
+    env = LeggedEnv(small_cfg(3), cpu_device)
+    env.sim.qvel[1, 7] = float("nan")
+    obs, rewards, dones, extras = env.step(torch.full((3, 8), -4.0))
+    assert dones[1] and not dones[0] and not dones[2]
+    assert extras["log"]["Sim/nonfinite_worlds_per_step"] == 1.0
+    assert torch.isfinite(obs["policy"]).all() and torch.isfinite(rewards).all() and rewards[1] == 0.0
+    assert torch.isfinite(env.sim.qvel).all()
+
+
+def test_buffer_overflow_resets_the_world_and_names_the_size_to_raise(cpu_device: str, capsys) -> None:
+    # One contact per world cannot hold four standing feet: the contact pool overflows.
+    env = LeggedEnv(small_cfg(2, sim=SimulationCfg(nconmax=1)), cpu_device)
+    overflowed = False
+    for _ in range(3):
+        extras = env.step(torch.full((2, 8), -4.0))[3]
+        overflowed |= extras["log"]["Sim/overflow_worlds_per_step"] > 0
+    assert overflowed
+    out = capsys.readouterr().out
+    assert "raise nconmax" in out and "nconmax=1" in out

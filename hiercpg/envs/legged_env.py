@@ -34,6 +34,11 @@ def build_model(cfg: EnvCfg, terrain: Terrain) -> mujoco.MjModel:
     return spec.compile()
 
 
+BUFFER_OVERFLOW_BITS = 511
+"""MJWarp overflow bits that mean dropped contacts or constraints (NEFC .. EPA_HORIZON); the ITERATIONS
+and LS_ITERATIONS bits only say that the solver used its whole iteration budget."""
+
+
 class LeggedEnv(VecEnv):
     """A1 with a CPG spinal controller; actions are the spinal CPG parameters (mu, nu) of 4 legs."""
 
@@ -73,6 +78,9 @@ class LeggedEnv(VecEnv):
         ranges = torch.tensor([commands.vx_range, commands.vy_range, commands.yaw_rate_range], device=device)
         self._command_low, self._command_span = ranges[:, 0], ranges[:, 1] - ranges[:, 0]
         self._gravity_w = torch.tensor([0.0, 0.0, -1.0], device=device).expand(self.num_envs, 3)
+        self._overflow_masks = 1 << torch.arange(12, device=device, dtype=torch.int32)
+        self._last_overflow_bits, self._last_overflow_step = 0, -(10**9)
+        self.total_steps = 0
         self._scan_points_b = None
         if cfg.height_scan is not None:
             grid = torch.cartesian_prod(torch.tensor(cfg.height_scan.x), torch.tensor(cfg.height_scan.y))
@@ -129,10 +137,13 @@ class LeggedEnv(VecEnv):
         self.cpg.begin_policy_step()
         self.terrain.place_boxes(self.sim.qpos[:, 0:3])
         self.sim.step()
+        self.total_steps += 1
         self.episode_length_buf += 1
         self.state = self._refresh_state()
 
-        invalid = self._invalid_worlds()
+        nonfinite, overflow = self._invalid_worlds()
+        overflow_bits = self._overflow_bits()  # before the resets clear them
+        invalid = nonfinite | overflow
         terminated = self._check_terminations() | invalid
         time_outs = self.episode_length_buf >= self.max_episode_length
         dones = terminated | time_outs
@@ -145,9 +156,17 @@ class LeggedEnv(VecEnv):
         self.last_base_pos_w[:] = self.state.base_pos_w
         self._obs = self._compute_observations()
 
-        log = {"Sim/invalid_worlds_per_step": invalid.sum().float(), **self.terrain.log()}
-        if finished.pop("count").item() > 0:  # the step's only host sync, after all work is queued
+        log = {
+            "Sim/nonfinite_worlds_per_step": nonfinite.sum().float(),
+            "Sim/overflow_worlds_per_step": overflow.sum().float(),
+            **self.terrain.log(),
+        }
+        # The step's only host sync, after all work is queued: episodes that ended, overflow bits seen.
+        count, overflow_bits = torch.stack([finished.pop("count"), overflow_bits]).long().tolist()
+        if count > 0:
             log.update(finished)
+        if overflow_bits:
+            self._warn_overflow(overflow_bits)
         self.extras = {"time_outs": time_outs, "log": log}
         return self._obs, rewards, dones, self.extras
 
@@ -203,10 +222,21 @@ class LeggedEnv(VecEnv):
         points = base.unsqueeze(1) + yaw_rotate(yaw, self._scan_points_b.expand(self.num_envs, -1, -1))
         return self.terrain.heights(points)
 
-    def _invalid_worlds(self) -> torch.Tensor:
-        """Worlds whose state went non-finite or whose MJWarp buffers overflowed; they are reset."""
+    def _invalid_worlds(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(non-finite, overflowed) worlds: their physics cannot be trusted, so they are reset."""
         finite = torch.isfinite(self.sim.qpos).all(dim=1) & torch.isfinite(self.sim.qvel).all(dim=1)
-        return ~finite | (self.sim.overflow_worlds() != 0)
+        return ~finite, (self.sim.overflow_worlds() & BUFFER_OVERFLOW_BITS) != 0
+
+    def _overflow_bits(self) -> torch.Tensor:
+        """OR of the MJWarp overflow bits over all worlds, as a float scalar tensor (no sync)."""
+        bits = (self.sim.overflow_worlds().unsqueeze(1) & self._overflow_masks & BUFFER_OVERFLOW_BITS).ne(0).any(dim=0)
+        return (bits.float() * self._overflow_masks.float()).sum()
+
+    def _warn_overflow(self, bits: int) -> None:
+        """Report MJWarp buffer overflows with the sizes to raise (at most once per second of env time)."""
+        if bits != self._last_overflow_bits or self.total_steps - self._last_overflow_step >= round(1.0 / self.dt):
+            print(f"hiercpg: warning: {self.sim.describe_overflow(bits)}; the affected worlds were reset", flush=True)
+            self._last_overflow_bits, self._last_overflow_step = bits, self.total_steps
 
     def _check_terminations(self) -> torch.Tensor:
         cfg = self.cfg.terminations

@@ -49,12 +49,11 @@ class Simulation:
         self.device = device
         self.cfg = cfg
         self.wp_device = wp.get_device(device)
-        mj_data = mujoco.MjData(mj_model)
-        mujoco.mj_forward(mj_model, mj_data)
         with wp.ScopedDevice(self.wp_device):
             self.model = mjw.put_model(mj_model)
             self.model.opt.warn_overflow = 0  # we poll data.overflow instead of printing from the device
-            self.data = mjw.put_data(mj_model, mj_data, nworld=num_envs, nconmax=cfg.nconmax, njmax=cfg.njmax)
+            # make_data (not put_data): the default pose may overlap the terrain; callers set the state.
+            self.data = mjw.make_data(mj_model, nworld=num_envs, nconmax=cfg.nconmax, njmax=cfg.njmax)
             self._reset_mask = wp.zeros(num_envs, dtype=bool)
         if self.wp_device.is_cuda:
             # Run torch on warp's stream so that torch ops and captured graphs stay ordered.
