@@ -20,8 +20,8 @@ from hiercpg import RESOURCES_DIR
 from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, LEG_SIDES, CentralPatternGenerator, inverse_kinematics
 from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.observations import ObservationLayout
-from hiercpg.envs.state import RobotState
-from hiercpg.math import quat_from_euler, quat_rotate_inverse, quat_to_euler, wrap_to_pi, yaw_rotate
+from hiercpg.envs.state import RobotState, make_robot_state
+from hiercpg.math import quat_from_euler, quat_to_euler, yaw_rotate
 from hiercpg.sim import Simulation
 from hiercpg.terrain import Terrain
 
@@ -77,7 +77,6 @@ class LeggedEnv(VecEnv):
         commands = cfg.commands
         ranges = torch.tensor([commands.vx_range, commands.vy_range, commands.yaw_rate_range], device=device)
         self._command_low, self._command_span = ranges[:, 0], ranges[:, 1] - ranges[:, 0]
-        self._gravity_w = torch.tensor([0.0, 0.0, -1.0], device=device).expand(self.num_envs, 3)
         self._overflow_masks = 1 << torch.arange(12, device=device, dtype=torch.int32)
         self._last_overflow_bits, self._last_overflow_step = 0, -(10**9)
         self.total_steps = 0
@@ -177,39 +176,22 @@ class LeggedEnv(VecEnv):
 
     def _refresh_state(self) -> RobotState:
         sim = self.sim
-        quat = sim.qpos[:, 3:7]
-        euler = quat_to_euler(quat)
-        euler[:, 2] = wrap_to_pi(euler[:, 2] - self.heading_target)
-        base_pos = sim.qpos[:, 0:3]
-        displacement = base_pos - self.last_base_pos_w
-        displacement_b = torch.cat(
-            [yaw_rotate(-euler[:, 2] - self.heading_target, displacement[:, :2]), displacement[:, 2:]], dim=1
-        )
         # The contact sensor reports the force the foot exerts on the terrain; negate for the force on the foot.
         forces = -sim.sensordata[:, self._foot_sensor_cols].view(self.num_envs, 4, 4)[..., 1:]
-        return RobotState(
-            base_pos_w=base_pos,
-            base_quat_w=quat,
-            base_lin_vel_b=quat_rotate_inverse(quat, sim.qvel[:, 0:3]),
-            base_ang_vel_b=sim.qvel[:, 3:6],
-            projected_gravity_b=quat_rotate_inverse(quat, self._gravity_w),
-            base_euler=euler,
-            base_displacement_b=displacement_b,
-            joint_pos=sim.qpos[:, 7:],
-            joint_vel=sim.qvel[:, 6:],
-            default_joint_pos=self.default_joint_pos,
+        return make_robot_state(
+            sim.qpos,
+            sim.qvel,
             foot_forces_w=forces,
-            foot_contact=torch.linalg.vector_norm(forces, dim=2) > self.cfg.rewards.contact_force_threshold,
             trunk_contact=sim.sensordata[:, self._trunk_contact_col] > 0,
-            power=self.cpg.power.sum(dim=1),
+            cpg=self.cpg,
             commands=self.commands,
-            cpg_r=self.cpg.r,
-            cpg_r_dot=self.cpg.r_dot,
-            cpg_theta=self.cpg.theta,
-            cpg_theta_dot=self.cpg.nu,
             spinal_action=self.spinal_action,
             descending_action=self.descending_action,
+            heading_target=self.heading_target,
+            last_base_pos_w=self.last_base_pos_w,
+            default_joint_pos=self.default_joint_pos,
             height_map=self._height_map(),
+            contact_threshold=self.cfg.rewards.contact_force_threshold,
             dt=self.dt,
         )
 

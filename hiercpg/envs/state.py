@@ -10,6 +10,9 @@ from dataclasses import dataclass
 
 import torch
 
+from hiercpg.cpg import CentralPatternGenerator
+from hiercpg.math import quat_rotate_inverse, quat_to_euler, wrap_to_pi, yaw_rotate
+
 
 @dataclass
 class RobotState:
@@ -61,3 +64,58 @@ class RobotState:
     """(N, P) terrain height below the trunk at the scan points [m]; P = 0 without a scanner."""
     dt: float
     """Policy step [s]."""
+
+
+def make_robot_state(
+    qpos: torch.Tensor,
+    qvel: torch.Tensor,
+    *,
+    foot_forces_w: torch.Tensor,
+    trunk_contact: torch.Tensor,
+    cpg: CentralPatternGenerator,
+    commands: torch.Tensor,
+    spinal_action: torch.Tensor,
+    descending_action: torch.Tensor,
+    heading_target: torch.Tensor,
+    last_base_pos_w: torch.Tensor,
+    default_joint_pos: torch.Tensor,
+    height_map: torch.Tensor,
+    contact_threshold: float,
+    dt: float,
+) -> RobotState:
+    """The RobotState of robots with a free base: qpos (N, 19) = pos, quat wxyz, 12 joints; qvel (N, 18) =
+    linear velocity (world), angular velocity (body), 12 joints; the rest as in RobotState."""
+    quat = qpos[:, 3:7]
+    euler = quat_to_euler(quat)
+    yaw = euler[:, 2].clone()
+    euler[:, 2] = wrap_to_pi(yaw - heading_target)
+    base_pos = qpos[:, 0:3]
+    displacement = base_pos - last_base_pos_w
+    displacement_b = torch.cat([yaw_rotate(-yaw, displacement[:, :2]), displacement[:, 2:]], dim=1)
+    gravity_w = torch.zeros_like(base_pos)
+    gravity_w[:, 2] = -1.0
+    return RobotState(
+        base_pos_w=base_pos,
+        base_quat_w=quat,
+        base_lin_vel_b=quat_rotate_inverse(quat, qvel[:, 0:3]),
+        base_ang_vel_b=qvel[:, 3:6],
+        projected_gravity_b=quat_rotate_inverse(quat, gravity_w),
+        base_euler=euler,
+        base_displacement_b=displacement_b,
+        joint_pos=qpos[:, 7:],
+        joint_vel=qvel[:, 6:],
+        default_joint_pos=default_joint_pos,
+        foot_forces_w=foot_forces_w,
+        foot_contact=torch.linalg.vector_norm(foot_forces_w, dim=2) > contact_threshold,
+        trunk_contact=trunk_contact,
+        power=cpg.power.sum(dim=1),
+        commands=commands,
+        cpg_r=cpg.r,
+        cpg_r_dot=cpg.r_dot,
+        cpg_theta=cpg.theta,
+        cpg_theta_dot=cpg.nu,
+        spinal_action=spinal_action,
+        descending_action=descending_action,
+        height_map=height_map,
+        dt=dt,
+    )
