@@ -2,7 +2,8 @@
 
 --checkpoint takes a file (a training checkpoint or an exported actor), or with --load_run a model
 number in logs/<task>/<run>/. Without either, the task's committed policy in resources/policies/ is used.
---export also writes the actor as TorchScript and ONNX to <checkpoint folder>/exported/.
+--export also writes the controller (TorchScript, ONNX, weights, metadata) to <checkpoint folder>/exported/;
+--video records up to four robots, each followed by its own camera, to an mp4.
 """
 
 from __future__ import annotations
@@ -20,7 +21,15 @@ def main(argv: list[str] | None = None) -> dict:
     add_legged_gym_args(parser)
     parser.add_argument("--duration", type=float, default=10.0, help="seconds to run")
     parser.add_argument("--vx", type=float, default=1.0, help="commanded forward speed [m/s]")
-    parser.add_argument("--export", action="store_true", help="write exported/policy.pt and policy.onnx")
+    parser.add_argument("--export", action="store_true", help="also export the controller (see hiercpg.export)")
+    parser.add_argument(
+        "--video",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="FILE",
+        help="record up to 4 robots to an mp4 (default: <checkpoint folder>/videos/play_*.mp4)",
+    )
     parser.set_defaults(num_envs=16)
     args = parser.parse_args(argv)
     try:
@@ -54,7 +63,15 @@ def _play(args) -> dict:
     actor = task_policy(task, env, str(path), device)
     print(f"play: {task.name} from {path} on {device}, {env.num_envs} robots at vx={args.vx} m/s", flush=True)
     if args.export:
-        _export(actor, path.parent / "exported")
+        from hiercpg.export import export
+
+        export(task.name, path)
+    if args.video is not None:
+        from hiercpg.video import EnvRecorder
+
+        folder = Path(args.video).parent if args.video else path.parent / "videos"
+        name = Path(args.video).stem if args.video else "play"
+        env.recorder = EnvRecorder(env, folder, length_steps=round(args.duration / env.dt), name=name)
     obs = env.get_observations()
     falls = 0
     steps_per_second = round(1.0 / env.dt)
@@ -64,24 +81,9 @@ def _play(args) -> dict:
         if (step + 1) % steps_per_second == 0:
             vx = env.state.base_lin_vel_b[:, 0].mean().item()
             print(f"t={(step + 1) * env.dt:5.1f} s  vx_cmd={args.vx:.2f}  vx={vx:.3f} m/s  falls={falls}", flush=True)
+    if env.recorder is not None:
+        env.recorder.close()
     return {"falls": falls, "vx": env.state.base_lin_vel_b[:, 0].mean().item()}
-
-
-def _export(actor, folder: Path) -> None:
-    import torch
-
-    folder.mkdir(parents=True, exist_ok=True)
-    torch.jit.script(actor.as_jit().to("cpu")).save(str(folder / "policy.pt"))
-    onnx_model = actor.as_onnx(verbose=False).to("cpu").eval()
-    torch.onnx.export(
-        onnx_model,
-        onnx_model.get_dummy_inputs(),
-        str(folder / "policy.onnx"),
-        opset_version=18,
-        input_names=onnx_model.input_names,
-        output_names=onnx_model.output_names,
-    )
-    print(f"play: exported {folder / 'policy.pt'} and {folder / 'policy.onnx'}", flush=True)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ import dataclasses  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from hiercpg import LOGS_DIR  # noqa: E402
-from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail  # noqa: E402
+from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail, positive_int  # noqa: E402
 from hiercpg.rl.checkpoints import CheckpointError, check_compatible, find_checkpoint, load_safe  # noqa: E402
 
 
@@ -21,6 +21,9 @@ def main(argv: list[str] | None = None) -> Path:
     parser.add_argument(
         "--spinal_checkpoint", help="a1_descending: the frozen spinal actor (default: the committed one)"
     )
+    parser.add_argument("--video", action="store_true", help="record clips of 4 robots into <run>/videos/")
+    parser.add_argument("--video_interval", type=positive_int, default=100, help="iterations between clips")
+    parser.add_argument("--video_length", type=positive_int, default=200, help="policy steps per clip")
     parser.add_argument("--log_root", default=str(LOGS_DIR), help="folder that holds <experiment>/<run>/")
     args = parser.parse_args(argv)
     started = LAUNCHED
@@ -70,6 +73,13 @@ def _train(args, started: float) -> Path:
         check_compatible(load_safe(resume_path), resume_path, task.name, env.num_obs, env.num_actions)
     run_dir = new_run_dir(log_root, args.run_name)
     dump_config(run_dir, task=task.name, env=env_cfg, train=train_cfg, device=device)
+    if args.video:
+        from hiercpg.video import EnvRecorder
+
+        every = args.video_interval * train_cfg.num_steps_per_env
+        env.recorder = EnvRecorder(
+            env, run_dir / "videos", every_steps=every, length_steps=args.video_length, name="train"
+        )
     runner = Runner(env, train_cfg.to_rsl_rl(), task.name, str(run_dir), device, launch_time=started)
     if resume_path is not None:
         runner.load(str(resume_path))
@@ -80,6 +90,8 @@ def _train(args, started: float) -> Path:
         flush=True,
     )
     runner.learn(num_learning_iterations=max_iterations, init_at_random_ep_len=True)
+    if env.recorder is not None:
+        env.recorder.close()
     return run_dir
 
 

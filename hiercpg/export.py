@@ -1,8 +1,15 @@
-"""Export a trained actor: the small actor-only file (weights + observation normaliser), and optionally
-TorchScript and ONNX.
+"""Export a trained controller for deployment and sim-to-sim.
 
-    python -m hiercpg.export --task a1_spinal --checkpoint logs/a1_spinal/<run>/model_<N>.pt \\
-        --out resources/policies/a1_spinal.pt [--jit DIR] [--onnx DIR]
+    python -m hiercpg.export --task a1_spinal --checkpoint logs/a1_spinal/<run>/model_<N>.pt [--out_dir DIR]
+    python -m hiercpg.export --task a1_descending --checkpoint <descending model> [--spinal_checkpoint FILE]
+
+writes to DIR (default: <checkpoint folder>/exported/):
+  controller.pt    TorchScript of CpgController: obs -> (cpg_commands, actions); for a1_descending the
+                   whole hierarchy (spinal + descending) in one call
+  controller.onnx  the same in ONNX (input "obs", outputs "cpg_commands", "actions")
+  weights.pt       the actors' plain tensors (what hiercpg.sim2sim loads: no code runs on load)
+  metadata.json    observation layout and scales, action ranges, joint order, PD gains, dt, substeps
+--actor_out FILE also writes the small actor-only file that play, eval and phase 2 take.
 """
 
 from __future__ import annotations
@@ -10,39 +17,138 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import torch
+
 from hiercpg.cli import ArgumentParser, UsageError, fail
-from hiercpg.rl.checkpoints import CheckpointError
+from hiercpg.controller import CpgController, write_metadata
+from hiercpg.rl.checkpoints import CheckpointError, save_atomic
 
 
 def main(argv: list[str] | None = None) -> Path:
-    """Write the actor file; returns its path."""
+    """Export; returns the output folder."""
     parser = ArgumentParser(prog="python -m hiercpg.export", description=__doc__)
     parser.add_argument("--task", default="a1_spinal")
-    parser.add_argument("--checkpoint", required=True)
-    parser.add_argument("--out", required=True, help="actor-only .pt file to write")
-    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--checkpoint", required=True, help="training checkpoint or actor file of the task")
+    parser.add_argument("--spinal_checkpoint", help="a1_descending: the spinal actor it was trained with")
+    parser.add_argument("--out_dir", type=Path)
+    parser.add_argument("--actor_out", type=Path, help="also write the actor-only .pt file here")
     args = parser.parse_args(argv)
     try:
-        return _export(args)
+        return export(args.task, Path(args.checkpoint), args.out_dir, args.actor_out, args.spinal_checkpoint)
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
 
 
-def _export(args) -> Path:
+def export(
+    task_name: str,
+    checkpoint: Path,
+    out_dir: Path | None = None,
+    actor_out: Path | None = None,
+    spinal_checkpoint: str | None = None,
+) -> Path:
+    """Write controller.pt, controller.onnx, weights.pt and metadata.json; returns the folder."""
     from hiercpg.eval import task_policy
     from hiercpg.registry import get_task
     from hiercpg.rl.policy import save_actor
     from hiercpg.sim import resolve_device
 
-    task = get_task(args.task)
-    device = resolve_device(args.device)
-    env = task.env_class(dataclasses.replace(task.make_env_cfg(), num_envs=1), device)
-    actor = task_policy(task, env, args.checkpoint, device)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    save_actor(actor, out, task.name, env.num_obs, env.num_actions)
-    print(f"export: {args.checkpoint} -> {out} ({out.stat().st_size / 1e6:.1f} MB)", flush=True)
-    return out
+    task = get_task(task_name)
+    device = resolve_device("cpu")
+    cfg = dataclasses.replace(task.make_env_cfg(), num_envs=1)
+    if spinal_checkpoint:
+        if not hasattr(cfg, "spinal_checkpoint"):
+            raise UsageError(f"--spinal_checkpoint applies to a1_descending, not to task '{task.name}'")
+        cfg = dataclasses.replace(cfg, spinal_checkpoint=spinal_checkpoint)
+    env = task.env_class(cfg, device)
+    actor = task_policy(task, env, str(checkpoint), device)
+    hierarchical = hasattr(env, "spinal_actor")
+    spinal, descending = (env.spinal_actor, actor) if hierarchical else (actor, None)
+    num_spinal_obs = spinal.obs_dim
+    controller = CpgController(
+        spinal.as_jit(),
+        num_spinal_obs,
+        cfg.action_scale,
+        dataclasses.asdict(cfg.cpg),
+        descending.as_jit() if descending is not None else None,
+    ).eval()
+
+    out_dir = out_dir or checkpoint.parent / "exported"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    torch.jit.script(controller).save(str(out_dir / "controller.pt"))
+    _export_onnx(controller, env.num_obs, out_dir / "controller.onnx")
+    weights = {"spinal_actor_state_dict": _cpu_state(spinal)}
+    if descending is not None:
+        weights["descending_actor_state_dict"] = _cpu_state(descending)
+    save_atomic(weights, out_dir / "weights.pt")
+    write_metadata(out_dir / "metadata.json", _metadata(task.name, env, num_spinal_obs, task.make_train_cfg()))
+    if actor_out is not None:
+        actor_out.parent.mkdir(parents=True, exist_ok=True)
+        save_actor(actor, actor_out, task.name, env.num_obs, env.num_actions)
+    print(f"export: {checkpoint} -> {out_dir} (controller.pt, controller.onnx, weights.pt, metadata.json)")
+    return out_dir
+
+
+OUTPUTS_SPINAL = "cpg_commands: mu (4), nu (4) [rad/s]; actions: the same in [-1, 1]; legs FR, FL, RR, RL"
+OUTPUTS_HIERARCHY = (
+    "cpg_commands: mu (4), nu (4) [rad/s], x_off (4), z_off (4) [m]; actions: in [-1, 1]; legs FR FL RR RL"
+)
+
+
+def _cpu_state(module: torch.nn.Module) -> dict:
+    return {k: v.detach().cpu().clone() for k, v in module.state_dict().items()}
+
+
+def _export_onnx(controller: CpgController, num_obs: int, path: Path) -> None:
+    # Batch 1, as a robot runs it; weights embedded in the one file.
+    torch.onnx.export(
+        controller,
+        (torch.zeros(1, num_obs),),
+        str(path),
+        input_names=["obs"],
+        output_names=["cpg_commands", "actions"],
+        external_data=False,
+        dynamo=True,
+        verbose=False,
+    )
+
+
+def _metadata(task: str, env, num_spinal_obs: int, train_cfg) -> dict:
+    cfg = env.cfg
+    layout = env.obs_layout
+    observation = [
+        {
+            "name": t.name,
+            "size": layout.slices[t.name].stop - layout.slices[t.name].start,
+            "scale": t.scale,
+            "noise": t.noise,
+            "group": t.group,
+        }
+        for t in layout.terms
+    ]
+    return {
+        "task": task,
+        "num_obs": env.num_obs,
+        "num_spinal_obs": num_spinal_obs,
+        "observation": observation,
+        "observation_clip": cfg.observations.clip,
+        "outputs": OUTPUTS_HIERARCHY if num_spinal_obs < env.num_obs else OUTPUTS_SPINAL,
+        "action_scale": cfg.action_scale,
+        "cpg": dataclasses.asdict(cfg.cpg),
+        "pd": dataclasses.asdict(cfg.pd),
+        "leg_geometry": {
+            "hip_offset": env.cpg.params.hip_offset,
+            "thigh_length": env.cpg.params.thigh_length,
+            "calf_length": env.cpg.params.calf_length,
+        },
+        "physics_dt": cfg.physics_dt,
+        "decimation": cfg.decimation,
+        "joint_names": list(env.sim.mj_model.joint(i).name for i in range(1, env.sim.mj_model.njnt)),
+        "default_joint_pos": env.default_joint_pos.tolist(),
+        "base_height": cfg.init_state.base_height,
+        "contact_force_threshold": cfg.rewards.contact_force_threshold,
+        "height_scan": dataclasses.asdict(cfg.height_scan) if cfg.height_scan is not None else None,
+        "policy": dataclasses.asdict(train_cfg.policy),
+    }
 
 
 if __name__ == "__main__":

@@ -80,6 +80,8 @@ class LeggedEnv(VecEnv):
         self._overflow_masks = 1 << torch.arange(12, device=device, dtype=torch.int32)
         self._last_overflow_bits, self._last_overflow_step = 0, -(10**9)
         self.total_steps = 0
+        self.recorder = None
+        """Optional hiercpg.video.EnvRecorder, called after every step."""
         self._scan_points_b = None
         if cfg.height_scan is not None:
             grid = torch.cartesian_prod(torch.tensor(cfg.height_scan.x), torch.tensor(cfg.height_scan.y))
@@ -167,6 +169,8 @@ class LeggedEnv(VecEnv):
         if overflow_bits:
             self._warn_overflow(overflow_bits)
         self.extras = {"time_outs": time_outs, "log": log}
+        if self.recorder is not None:
+            self.recorder.after_step(self)
         return self._obs, rewards, dones, self.extras
 
     # ---------------------------------------------------------------------------------- step pieces

@@ -28,21 +28,23 @@ def save_atomic(obj: dict, path: str | Path) -> None:
         raise
 
 
-def load_safe(path: str | Path, map_location: str = "cpu") -> dict:
-    """Load a checkpoint with torch.load(weights_only=True): tensors and plain containers only.
-
-    A file that would need arbitrary unpickling (and could therefore run code) is refused.
-    """
+def load_tensors(path: str | Path, map_location: str = "cpu") -> object:
+    """torch.load(weights_only=True): tensors and plain containers only, so loading runs no foreign code."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint '{path}' does not exist")
     try:
-        data = torch.load(path, map_location=map_location, weights_only=True)
+        return torch.load(path, map_location=map_location, weights_only=True)
     except pickle.UnpicklingError as error:
         first_line = str(error).strip().splitlines()[0] if str(error).strip() else "unsafe content"
         raise CheckpointError(f"refusing to load '{path}': not a plain-tensor checkpoint ({first_line})") from None
     except Exception as error:  # corrupt zip, truncated file, wrong format
         raise CheckpointError(f"cannot read checkpoint '{path}': {type(error).__name__}: {error}") from None
+
+
+def load_safe(path: str | Path, map_location: str = "cpu") -> dict:
+    """A training checkpoint or actor file (with actor_state_dict), loaded without unpickling code."""
+    data = load_tensors(path, map_location)
     if not isinstance(data, dict) or "actor_state_dict" not in data:
         raise CheckpointError(f"'{path}' is not a hiercpg/rsl_rl checkpoint (no actor_state_dict)")
     return data

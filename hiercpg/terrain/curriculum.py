@@ -88,6 +88,7 @@ class CurriculumTerrain:
                 conaffinity=0,
                 friction=[c.friction, 0.005, 0.0001],
                 group=0,
+                rgba=[0.62, 0.56, 0.46, 1.0] if k % 2 else [0.55, 0.5, 0.42, 1.0],
             )
 
     def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor) -> None:

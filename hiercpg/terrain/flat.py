@@ -37,6 +37,7 @@ class FlatTerrain:
             conaffinity=0,
             friction=[self.cfg.friction, 0.005, 0.0001],
             group=0,
+            rgba=[0.32, 0.42, 0.52, 1.0],
         )
 
     def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor) -> None:

@@ -16,7 +16,7 @@
 
   <default>
     <default class="a1">
-      <geom contype="0" conaffinity="1" condim="3" friction="1.0 0.02 0.01" group="1" density="0"/>
+      <geom contype="0" conaffinity="1" condim="3" friction="1.0 0.02 0.01" group="1" density="0" rgba="0.2 0.2 0.22 1"/>
       <joint damping="0.1" armature="0.01"/>
       <motor ctrlrange="-33.5 33.5"/>
       <default class="abduction">
@@ -47,7 +47,7 @@
     <body name="trunk" pos="0 0 0.32" childclass="a1">
       <inertial mass="4.713" pos="0.012731 0.002186 0.000515" diaginertia="0.01683993 0.056579028 0.064713601"/>
       <freejoint name="root"/>
-      <geom name="trunk" type="box" size="0.1335 0.097 0.057"/>
+      <geom name="trunk" type="box" size="0.1335 0.097 0.057" rgba="0.85 0.55 0.2 1"/>
       <site name="imu" pos="0 0 0"/>
 
       <body name="FR_hip" pos="0.183 -0.047 0">

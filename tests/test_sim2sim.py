@@ -1,0 +1,75 @@
+"""Sim-to-sim in plain CPU MuJoCo, with our MJCF and with one that ships position servos."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import pytest
+
+from hiercpg import A1_XML, RESOURCES_DIR, ROOT_DIR
+from hiercpg.export import export
+
+
+@pytest.fixture(scope="module")
+def committed_export(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The committed spinal policy, exported."""
+    return export("a1_spinal", RESOURCES_DIR / "policies" / "a1_spinal.pt", tmp_path_factory.mktemp("exp") / "e")
+
+
+def run_sim2sim(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hiercpg.sim2sim", *args], capture_output=True, text=True, cwd=ROOT_DIR, timeout=600
+    )
+
+
+def servo_model(tmp_path: Path) -> Path:
+    """Our A1 with position servos (kp 80) instead of motors and unnamed foot geoms, like public A1 models."""
+    spec = mujoco.MjSpec.from_file(str(A1_XML))
+    for actuator in spec.actuators:
+        actuator.set_to_position(kp=80.0, kv=1.0)
+        actuator.ctrlrange = [-3.0, 3.0]
+    for sensor in list(spec.sensors):
+        spec.delete(sensor)  # hiercpg's contact sensors name the feet; sim2sim needs neither
+    for geom in spec.geoms:
+        if geom.name.endswith("_foot"):
+            geom.name = ""
+    path = tmp_path / "a1_servos.xml"
+    path.write_text(spec.to_xml())
+    return path
+
+
+def test_committed_policy_walks_in_cpu_mujoco(committed_export: Path, tmp_path: Path) -> None:
+    result = run_sim2sim("--policy", str(committed_export), "--duration", "4", "--vx", "1.0", "--json")
+    assert result.returncode == 0, result.stderr[-2000:]
+    row = json.loads(result.stdout.strip().splitlines()[-1])
+    assert row["falls"] == 0 and row["num_envs"] == 1
+    assert abs(row["mean_vx"] - 1.0) < 0.2  # tracking carries over from MuJoCo Warp to C MuJoCo
+    servos = run_sim2sim(
+        "--policy",
+        str(committed_export),
+        "--duration",
+        "4",
+        "--vx",
+        "1.0",
+        "--json",
+        "--model",
+        str(servo_model(tmp_path)),
+    )
+    assert servos.returncode == 0, servos.stderr[-2000:]
+    servo_row = json.loads(servos.stdout.strip().splitlines()[-1])
+    # The model's own servos are switched off, so the result is the same robot's.
+    assert servo_row["falls"] == 0 and abs(servo_row["mean_vx"] - row["mean_vx"]) < 0.05
+
+
+def test_bad_inputs_are_one_line_errors(committed_export: Path, tmp_path: Path) -> None:
+    missing = run_sim2sim("--policy", str(tmp_path))
+    assert missing.returncode == 2 and "no metadata.json" in missing.stderr
+    model = tmp_path / "no_names.xml"
+    model.write_text('<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>')
+    wrong = run_sim2sim("--policy", str(committed_export), "--model", str(model))
+    assert wrong.returncode == 2 and "no joint named 'FR_hip_joint'" in wrong.stderr
+    assert "Traceback" not in wrong.stderr

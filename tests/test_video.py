@@ -1,0 +1,73 @@
+"""Videos: play.py and train.py write mp4 clips of the expected length (MuJoCo's offscreen renderer)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import av
+
+from hiercpg import ROOT_DIR
+
+
+def frames(path: Path) -> int:
+    with av.open(str(path)) as container:
+        return sum(1 for _ in container.decode(video=0))
+
+
+def test_play_writes_a_clip_with_the_expected_frame_count(tmp_path: Path) -> None:
+    clip = tmp_path / "play.mp4"
+    result = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT_DIR / "play.py"),
+            "--num_envs",
+            "4",
+            "--duration",
+            "1.0",
+            "--device",
+            "cpu",
+            "--video",
+            str(clip),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT_DIR,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert frames(clip) == 50  # 1 s at 50 frames/s (every 2nd policy step at 100 Hz)
+    with av.open(str(clip)) as container:
+        stream = container.streams.video[0]
+        assert (stream.width, stream.height) == (640, 480)  # four robots, 2 x 2 tiles
+
+
+def test_training_records_clips_every_interval(tmp_path: Path) -> None:
+    result = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT_DIR / "train.py"),
+            "--num_envs",
+            "2",
+            "--max_iterations",
+            "2",
+            "--device",
+            "cpu",
+            "--log_root",
+            str(tmp_path),
+            "--video",
+            "--video_interval",
+            "1",
+            "--video_length",
+            "10",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT_DIR,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    clips = sorted((tmp_path / "a1_spinal").glob("*/videos/train_*.mp4"))
+    assert [c.name for c in clips] == ["train_00000001.mp4", "train_00000025.mp4"]  # 24 steps per iteration
+    assert all(frames(c) == 5 for c in clips)
