@@ -137,6 +137,32 @@ class CpgParams:
     power_weight: float
 
 
+@wp.func
+def leg_side(leg: int) -> float:
+    """+1 for the left legs (FL, RL), -1 for the right ones (FR, RR)."""
+    side = 1.0
+    if leg % 2 == 0:
+        side = -1.0
+    return side
+
+
+@wp.func
+def leg_foot_target(params: CpgParams, r: float, theta: float, x_off: float, z_off: float, leg: int) -> wp.vec3:
+    """Eq. 3-4 for one leg with the pipeline's parameters."""
+    return foot_target(
+        r,
+        theta,
+        x_off,
+        z_off,
+        leg_side(leg),
+        params.max_step_length,
+        params.body_height,
+        params.clearance,
+        params.penetration,
+        params.hip_offset,
+    )
+
+
 @wp.kernel
 def cpg_pd_kernel(
     params: CpgParams,
@@ -161,22 +187,8 @@ def cpg_pd_kernel(
     phase = phase - 2.0 * wp.pi * wp.floor(phase / (2.0 * wp.pi))
     theta[world, leg] = phase
 
-    side = 1.0
-    if leg % 2 == 0:
-        side = -1.0
-    foot = foot_target(
-        amp[0],
-        phase,
-        x_off[world, leg],
-        z_off[world, leg],
-        side,
-        params.max_step_length,
-        params.body_height,
-        params.clearance,
-        params.penetration,
-        params.hip_offset,
-    )
-    q_des = leg_ik(foot, side, params.hip_offset, params.thigh_length, params.calf_length)
+    foot = leg_foot_target(params, amp[0], phase, x_off[world, leg], z_off[world, leg], leg)
+    q_des = leg_ik(foot, leg_side(leg), params.hip_offset, params.thigh_length, params.calf_length)
     leg_power = 0.0
     for j in range(3):
         q = qpos[world, 7 + 3 * leg + j]
@@ -196,10 +208,9 @@ def foot_ik_kernel(
 ):
     """IK for arbitrary hip-frame foot positions (used by tests, play and sim-to-sim tools)."""
     world, leg = wp.tid()
-    side = 1.0
-    if leg % 2 == 0:
-        side = -1.0
-    joints[world, leg] = leg_ik(feet[world, leg], side, params.hip_offset, params.thigh_length, params.calf_length)
+    joints[world, leg] = leg_ik(
+        feet[world, leg], leg_side(leg), params.hip_offset, params.thigh_length, params.calf_length
+    )
 
 
 @wp.kernel
@@ -213,20 +224,8 @@ def foot_target_kernel(
 ):
     """Eq. 3-4 for a batch of oscillator states (used by tests and the experiments' plots)."""
     world, leg = wp.tid()
-    side = 1.0
-    if leg % 2 == 0:
-        side = -1.0
-    feet[world, leg] = foot_target(
-        r[world, leg],
-        theta[world, leg],
-        x_off[world, leg],
-        z_off[world, leg],
-        side,
-        params.max_step_length,
-        params.body_height,
-        params.clearance,
-        params.penetration,
-        params.hip_offset,
+    feet[world, leg] = leg_foot_target(
+        params, r[world, leg], theta[world, leg], x_off[world, leg], z_off[world, leg], leg
     )
 
 
