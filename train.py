@@ -6,6 +6,7 @@ import time
 
 LAUNCHED = time.time()  # before the heavy imports: the cold-start figure counts them
 
+import argparse  # noqa: E402
 import dataclasses  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -14,13 +15,14 @@ from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail, p
 from hiercpg.rl.checkpoints import CheckpointError, check_compatible, find_checkpoint, load_safe  # noqa: E402
 
 
-def main(argv: list[str] | None = None) -> Path:
-    """Parse flags, build the env and runner, train; returns the run folder."""
+def main(argv: list[str] | None = None) -> Path | None:
+    """Parse flags, build the env and runner, train; returns the run folder (None on ranks > 0)."""
     parser = ArgumentParser(prog="train.py", description=__doc__)
     add_legged_gym_args(parser)
     parser.add_argument(
         "--spinal_checkpoint", help="a1_descending: the frozen spinal actor (default: the committed one)"
     )
+    parser.add_argument("--distributed", action="store_true", help="multi-GPU under torchrun (one rank per GPU)")
     parser.add_argument("--video", action="store_true", help="record clips of 4 robots into <run>/videos/")
     parser.add_argument("--video_interval", type=positive_int, default=100, help="iterations between clips")
     parser.add_argument("--video_length", type=positive_int, default=200, help="policy steps per clip")
@@ -33,20 +35,23 @@ def main(argv: list[str] | None = None) -> Path:
         fail(str(error))
 
 
-def _train(args, started: float) -> Path:
+def _train(args: argparse.Namespace, started: float) -> Path | None:
     import torch
 
     from hiercpg.registry import get_task
+    from hiercpg.rl.distributed import configure_nccl, rank_setup
     from hiercpg.rl.runner import Runner, dump_config, new_run_dir
     from hiercpg.sim import resolve_device
 
     task = get_task(args.task)
-    device = resolve_device(args.device)
     env_cfg, train_cfg = task.make_env_cfg(), task.make_train_cfg()
+    rank = rank_setup(args.distributed, args.device, train_cfg.seed if args.seed is None else args.seed)
+    if args.distributed:
+        configure_nccl()
+    device = resolve_device(rank.device or args.device)
     on_cpu = device == "cpu"
     num_envs = args.num_envs or (train_cfg.cpu_num_envs if on_cpu else env_cfg.num_envs)
     max_iterations = args.max_iterations or (train_cfg.cpu_max_iterations if on_cpu else train_cfg.max_iterations)
-    seed = train_cfg.seed if args.seed is None else args.seed
     env_cfg = dataclasses.replace(env_cfg, num_envs=num_envs)
     if args.spinal_checkpoint:
         if not hasattr(env_cfg, "spinal_checkpoint"):
@@ -54,48 +59,58 @@ def _train(args, started: float) -> Path:
         env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
     train_cfg = dataclasses.replace(
         train_cfg,
-        seed=seed,
+        seed=rank.seed,
         max_iterations=max_iterations,
         experiment_name=args.experiment_name or train_cfg.experiment_name,
     )
     log_root = Path(args.log_root) / train_cfg.experiment_name
     resume_path = _resume_path(args, log_root) if args.resume else None
 
-    torch.manual_seed(seed)
+    torch.manual_seed(rank.seed)
     why = "no GPU found" if on_cpu and args.device is None else "requested" if args.device else "GPU found"
+    ranks = f" rank={rank.rank}/{rank.world_size}" if rank.world_size > 1 else ""
     print(
         f"hiercpg: task={task.name} device={device} ({why}) num_envs={num_envs} "
-        f"max_iterations={max_iterations} seed={seed}",
+        f"max_iterations={max_iterations} seed={rank.seed}{ranks}",
         flush=True,
     )
     env = task.env_class(env_cfg, device)
     if resume_path is not None:  # validate before anything is written
         check_compatible(load_safe(resume_path), resume_path, task.name, env.num_obs, env.num_actions)
-    run_dir = new_run_dir(log_root, args.run_name)
-    dump_config(run_dir, task=task.name, env=env_cfg, train=train_cfg, device=device)
-    if args.video:
-        from hiercpg.video import EnvRecorder
+    run_dir = new_run_dir(log_root, args.run_name) if rank.is_main else None  # only rank 0 writes
+    if run_dir is not None:
+        dump_config(run_dir, task=task.name, env=env_cfg, train=train_cfg, device=device, world_size=rank.world_size)
+        if args.video:
+            from hiercpg.video import EnvRecorder
 
-        every = args.video_interval * train_cfg.num_steps_per_env
-        env.recorder = EnvRecorder(
-            env, run_dir / "videos", every_steps=every, length_steps=args.video_length, name="train"
-        )
-    runner = Runner(env, train_cfg.to_rsl_rl(), task.name, str(run_dir), device, launch_time=started)
+            every = args.video_interval * train_cfg.num_steps_per_env
+            env.recorder = EnvRecorder(
+                env, run_dir / "videos", every_steps=every, length_steps=args.video_length, name="train"
+            )
+    runner = Runner(
+        env,
+        train_cfg.to_rsl_rl(),
+        task.name,
+        str(run_dir) if run_dir else None,
+        device,
+        launch_time=started if rank.is_main else None,
+    )
     if resume_path is not None:
         runner.load(str(resume_path))
         print(f"hiercpg: resumed from {resume_path} at iteration {runner.current_learning_iteration}", flush=True)
-    print(
-        f"hiercpg: logging to {run_dir} ({time.time() - started:.1f} s after launch, "
-        f"graph={'on' if env.sim.uses_graph else 'off'})",
-        flush=True,
-    )
+    if run_dir is not None:
+        print(
+            f"hiercpg: logging to {run_dir} ({time.time() - started:.1f} s after launch, "
+            f"graph={'on' if env.sim.uses_graph else 'off'})",
+            flush=True,
+        )
     runner.learn(num_learning_iterations=max_iterations, init_at_random_ep_len=True)
     if env.recorder is not None:
         env.recorder.close()
     return run_dir
 
 
-def _resume_path(args, log_root: Path) -> Path:
+def _resume_path(args: argparse.Namespace, log_root: Path) -> Path:
     if args.checkpoint and not args.checkpoint.lstrip("-").isdigit():
         return Path(args.checkpoint)
     return find_checkpoint(log_root, args.load_run, int(args.checkpoint) if args.checkpoint else None)
