@@ -73,3 +73,22 @@ def test_bad_inputs_are_one_line_errors(committed_export: Path, tmp_path: Path) 
     wrong = run_sim2sim("--policy", str(committed_export), "--model", str(model))
     assert wrong.returncode == 2 and "no joint named 'FR_hip_joint'" in wrong.stderr
     assert "Traceback" not in wrong.stderr
+
+
+def test_a_crafted_weights_file_runs_no_code(committed_export: Path, tmp_path: Path) -> None:
+    import pickle
+    import shutil
+
+    folder = tmp_path / "evil_export"
+    shutil.copytree(committed_export, folder)
+    marker = tmp_path / "pwned.txt"
+
+    class WritesAFile:
+        def __reduce__(self):
+            return (Path.write_text, (marker, "pwned"))
+
+    with open(folder / "weights.pt", "wb") as f:
+        pickle.dump({"spinal_actor_state_dict": WritesAFile()}, f)
+    result = run_sim2sim("--policy", str(folder), "--duration", "3")
+    assert result.returncode == 2 and "refusing to load" in result.stderr
+    assert not marker.exists()

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 
 from hiercpg import ROOT_DIR
 
@@ -82,4 +83,14 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path: Path, args: list[str], 
     errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and message in errors[0], result.stderr
     assert "Traceback" not in result.stderr
+    assert not (tmp_path / "logs").exists()
+
+
+def test_resume_from_another_tasks_checkpoint_is_refused(tmp_path: Path) -> None:
+    foreign = tmp_path / "model_9.pt"
+    weights = {"mlp.0.weight": torch.zeros(512, 251), "mlp.6.weight": torch.zeros(8, 128)}
+    torch.save({"actor_state_dict": weights, "infos": {"task": "a1_descending"}}, foreign)
+    result = run_train("--resume", "--checkpoint", str(foreign), "--log_root", str(tmp_path / "logs"))
+    assert result.returncode == 2
+    assert "is for task 'a1_descending', not 'a1_spinal'" in result.stderr
     assert not (tmp_path / "logs").exists()
