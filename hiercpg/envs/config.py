@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from hiercpg.cpg import CpgCfg, PdGains
+from hiercpg.delays import DelayCfg
 from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
 from hiercpg.sim import SimulationCfg
@@ -119,3 +120,5 @@ class EnvCfg:
     terrain: TerrainCfg = field(default_factory=FlatTerrainCfg)
     height_scan: HeightScanCfg | None = None
     """None: no height map (phase 1)."""
+    delay: DelayCfg = field(default_factory=DelayCfg)
+    """Sensorimotor delay of the policies' inputs (the delay experiments; none while training)."""

@@ -71,9 +71,20 @@ class DescendingEnv(LeggedEnv):
         self.descending_action[:] = actions
         self.cpg.set_descending_action(actions)
 
-    def _compute_observations(self) -> TensorDict:
-        groups = super()._compute_observations()
-        # The spinal actor sees exactly what it saw in phase 1 (noise included while training).
+    def _observation_groups(self, noisy: torch.Tensor, delayed: torch.Tensor, clean: torch.Tensor) -> TensorDict:
+        """'policy' (the descending input), 'spinal' (the frozen actor's: its first columns), 'critic'.
+
+        The spinal actor sees what it saw in phase 1, noise included while training; cfg.delay picks
+        whose inputs are delayed.
+        """
         spinal_columns = self.obs_layout.slices[self.cfg.spinal_terms[-1].name].stop
-        groups["spinal"] = groups["policy"][:, :spinal_columns]
-        return groups
+        policy = self.cfg.delay.policy
+        return TensorDict(
+            {
+                "policy": delayed if policy in ("descending", "both") else noisy,
+                "spinal": (delayed if policy in ("spinal", "both") else noisy)[:, :spinal_columns],
+                "critic": clean,
+            },
+            batch_size=[self.num_envs],
+            device=self.device,
+        )

@@ -18,6 +18,7 @@ from tensordict import TensorDict
 
 from hiercpg import RESOURCES_DIR
 from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, LEG_SIDES, CentralPatternGenerator, inverse_kinematics
+from hiercpg.delays import SENSOR_GROUPS, DelayBuffer
 from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import RobotState, make_robot_state
@@ -94,6 +95,8 @@ class LeggedEnv(VecEnv):
         self.state = self._refresh_state()
         self.obs_layout = ObservationLayout(cfg.observations.terms, self.state)
         self.num_obs = self.obs_layout.size
+        self._setup_delay()
+        self._just_reset = torch.ones(n, dtype=torch.bool, device=device)
         self._obs = self._compute_observations()
 
     # ----------------------------------------------------------------------------------------- setup
@@ -152,6 +155,7 @@ class LeggedEnv(VecEnv):
         finished = self._finished_episode_stats(dones, time_outs)
 
         self._reset_masked(dones)
+        self._just_reset = dones
         self.state = self._refresh_state()
         self._resample_commands_due()
         self.last_base_pos_w[:] = self.state.base_pos_w
@@ -251,11 +255,36 @@ class LeggedEnv(VecEnv):
         if self.cfg.observations.add_noise:
             noisy = clean + (2.0 * torch.rand_like(clean) - 1.0) * self.obs_layout.noise_vec
         clip = self.cfg.observations.clip
-        return TensorDict(
-            {"policy": noisy.clamp(-clip, clip), "critic": clean.clamp(-clip, clip)},
-            batch_size=[self.num_envs],
-            device=self.device,
+        return self._observation_groups(
+            noisy.clamp(-clip, clip), self._delayed(noisy).clamp(-clip, clip), clean.clamp(-clip, clip)
         )
+
+    def _observation_groups(self, noisy: torch.Tensor, delayed: torch.Tensor, clean: torch.Tensor) -> TensorDict:
+        """'policy' (the spinal policy's input here; delayed if the delay applies to it), 'critic' (clean)."""
+        policy = delayed if self.cfg.delay.policy in ("spinal", "both") else noisy
+        return TensorDict({"policy": policy, "critic": clean}, batch_size=[self.num_envs], device=self.device)
+
+    def _setup_delay(self) -> None:
+        """A ring buffer of observations when cfg.delay asks for a sensorimotor delay (experiments only)."""
+        delay = self.cfg.delay
+        self._delay_buffer = None
+        if delay.steps == 0:
+            return
+        groups = SENSOR_GROUPS if "all" in delay.groups else delay.groups
+        columns = [c for group in groups for c in self.obs_layout.group_columns(group)]
+        if not columns:
+            raise ValueError(f"no observation term belongs to the delayed groups {delay.groups}")
+        self._delay_columns = torch.tensor(sorted(columns), device=self.device)
+        self._delay_buffer = DelayBuffer(self.num_envs, self.num_obs, delay.steps, self.device)
+
+    def _delayed(self, obs: torch.Tensor) -> torch.Tensor:
+        """obs with the delayed groups' columns taken from cfg.delay.steps policy steps ago."""
+        if self._delay_buffer is None:
+            return obs
+        self._delay_buffer.push(obs, reset=self._just_reset)
+        delayed = obs.clone()
+        delayed[:, self._delay_columns] = self._delay_buffer.read(self.cfg.delay.steps)[:, self._delay_columns]
+        return delayed
 
     # ---------------------------------------------------------------------------------------- resets
     def reset_idx(self, env_ids: torch.Tensor) -> None:

@@ -1,0 +1,54 @@
+"""Sensorimotor delays: per-env ring buffers of observations, batched (Section IV-C).
+
+A delay of k policy steps hands the policy the value observed k steps ago (k = 0: the current one).
+After a reset an env's history is filled with its first observation, so no value leaks across episodes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+
+@dataclass(frozen=True)
+class DelayCfg:
+    """Which policy's inputs, which sensor groups, and how many policy steps of delay."""
+
+    steps: int = 0
+    """Delay in policy steps (10 ms each at 100 Hz); 0 disables."""
+    groups: tuple[str, ...] = ("imu",)
+    """Observation term groups to delay: "imu", "joints", "vision", "contacts", ... ("all" = every sensor)."""
+    policy: str = "both"
+    """"spinal", "descending" or "both": whose inputs are delayed."""
+
+    def __post_init__(self) -> None:
+        if self.steps < 0:
+            raise ValueError(f"a delay cannot be negative (got {self.steps} steps)")
+        if self.policy not in ("spinal", "descending", "both"):
+            raise ValueError(f"delay policy must be spinal, descending or both (got '{self.policy}')")
+
+
+SENSOR_GROUPS = ("imu", "joints", "vision", "contacts")
+
+
+class DelayBuffer:
+    """(history, N, width) ring buffer; push() once per policy step, then read(k) for a k-step delay."""
+
+    def __init__(self, num_envs: int, width: int, max_delay: int, device: str) -> None:
+        self.max_delay = max_delay
+        self.history = torch.zeros(max_delay + 1, num_envs, width, device=device)
+        self.head = 0
+
+    def push(self, values: torch.Tensor, reset: torch.Tensor | None = None) -> None:
+        """Store this step's values (N, width); envs in `reset` (N,) get their whole history set to them."""
+        self.head = (self.head + 1) % self.history.shape[0]
+        self.history[self.head] = values
+        if reset is not None:
+            self.history[:] = torch.where(reset.view(1, -1, 1), values.unsqueeze(0), self.history)
+
+    def read(self, delay: int) -> torch.Tensor:
+        """The values pushed `delay` steps ago (N, width)."""
+        if not 0 <= delay <= self.max_delay:
+            raise ValueError(f"delay {delay} is outside 0..{self.max_delay}")
+        return self.history[(self.head - delay) % self.history.shape[0]]

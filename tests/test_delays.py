@@ -1,0 +1,57 @@
+"""Delay buffers return the value from k steps ago, per env, without leaking across resets."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from hiercpg.delays import DelayBuffer, DelayCfg
+
+
+def test_a_delay_of_k_steps_returns_the_value_from_k_steps_ago() -> None:
+    buffer = DelayBuffer(num_envs=3, width=2, max_delay=5, device="cpu")
+    pushed = []
+    for step in range(12):
+        values = torch.tensor([[step, -step], [10 + step, 0], [100 + step, 1]], dtype=torch.float32)
+        buffer.push(values, reset=torch.ones(3, dtype=torch.bool) if step == 0 else None)
+        pushed.append(values)
+        for k in range(6):
+            expected = pushed[max(step - k, 0)]
+            assert torch.equal(buffer.read(k), expected), (step, k)
+
+
+def test_reset_fills_the_history_of_that_env_only() -> None:
+    buffer = DelayBuffer(num_envs=2, width=1, max_delay=3, device="cpu")
+    for step in range(4):
+        buffer.push(torch.tensor([[float(step)], [float(step)]]))
+    buffer.push(torch.tensor([[50.0], [4.0]]), reset=torch.tensor([True, False]))
+    assert buffer.read(3)[0].item() == 50.0  # env 0 restarted: its past is its first observation
+    assert buffer.read(3)[1].item() == 1.0  # env 1 keeps its history
+
+
+def test_bad_delays_are_refused() -> None:
+    buffer = DelayBuffer(num_envs=1, width=1, max_delay=2, device="cpu")
+    with pytest.raises(ValueError, match=r"outside 0\.\.2"):
+        buffer.read(3)
+    with pytest.raises(ValueError, match="negative"):
+        DelayCfg(steps=-1)
+    with pytest.raises(ValueError, match="spinal, descending or both"):
+        DelayCfg(steps=1, policy="cerebellum")
+
+
+def test_env_delays_only_the_chosen_group_of_the_chosen_policy(cpu_device: str) -> None:
+    from hiercpg.envs.config import ObservationCfg
+    from hiercpg.envs.legged_env import LeggedEnv
+    from tests.conftest import small_cfg
+
+    cfg = small_cfg(2, observations=ObservationCfg(add_noise=False), delay=DelayCfg(steps=3, groups=("imu",)))
+    env = LeggedEnv(cfg, cpu_device)
+    imu = env.obs_layout.group_columns("imu")
+    other = [c for c in range(env.num_obs) if c not in imu]
+    clean = [env.get_observations()["critic"].clone()]
+    for step in range(8):
+        obs = env.step(torch.full((2, 8), 0.5))[0]
+        clean.append(obs["critic"].clone())
+        assert torch.equal(obs["policy"][:, other], clean[-1][:, other])
+        assert torch.equal(obs["policy"][:, imu], clean[max(len(clean) - 1 - 3, 0)][:, imu]), step
+    assert len(imu) == 9  # projected gravity, base linear and angular velocity
