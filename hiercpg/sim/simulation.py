@@ -67,6 +67,10 @@ class Simulation:
         self.ctrl = view(self.data.ctrl)
         self.sensordata = view(self.data.sensordata)
         self.geom_xpos = view(self.data.geom_xpos)
+        self.xpos = view(self.data.xpos)
+        """(N, nbody, 3) body positions (world), one substep behind qpos after step()."""
+        self.xmat = view(self.data.xmat)
+        self.site_xpos = view(self.data.site_xpos)
         self.time = view(self.data.time)
         self._reset_mask_t = view(self._reset_mask)
         self._overflow = view(self.data.overflow)

@@ -8,6 +8,7 @@ can check heights, gap widths and step sizes directly.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,3 +113,67 @@ def make_course_bank(cfg: CourseCfg, num_levels: int, variants: int, seed: int) 
             for v, course in enumerate(per_level):
                 bank[t, level, v, : course.shape[0]] = course
     return bank
+
+
+SEGMENT_FIELDS = {
+    "flat": ("length",),
+    "stairs_up": ("step_height", "step_width", "steps"),
+    "stairs_down": ("step_height", "step_width", "steps"),
+    "box": ("height", "length"),
+    "gap": ("width",),
+    "uneven": ("amplitude", "length"),
+}
+"""A user course is a JSON list of segments in walking order, each {"type": ..., **these fields}."""
+
+
+def course_from_segments(
+    segments: list[dict], column_length: float, rng: np.random.Generator
+) -> tuple[np.ndarray, list[tuple[str, float, float]]]:
+    """Columns (C, 3) of a course given as segments, and each segment's (type, x_start, x_end) [m].
+
+    Lengths are rounded up to whole columns; stair treads must be one column long; gaps may be any width.
+    """
+    starts: list[float] = []
+    tops: list[tuple[float, float]] = []
+    spans: list[tuple[str, float, float]] = []
+    x, height = 0.0, 0.0
+
+    def columns(count: int, top: float) -> None:
+        nonlocal x
+        for _ in range(count):
+            starts.append(x)
+            tops.append((top, top))
+            x += column_length
+
+    for index, segment in enumerate(segments):
+        kind = segment.get("type") if isinstance(segment, dict) else None
+        if kind not in SEGMENT_FIELDS:
+            raise ValueError(f"course segment {index}: type must be one of {', '.join(SEGMENT_FIELDS)} (got {kind!r})")
+        missing = [f for f in SEGMENT_FIELDS[kind] if not isinstance(segment.get(f), int | float)]
+        if missing:
+            raise ValueError(f"course segment {index} ({kind}) needs numeric {', '.join(missing)}")
+        if any(segment[f] < 0 for f in SEGMENT_FIELDS[kind]):
+            raise ValueError(f"course segment {index} ({kind}) has a negative size")
+        start = x
+        if kind == "flat":
+            columns(math.ceil(segment["length"] / column_length - 1e-9), height)
+        elif kind in ("stairs_up", "stairs_down"):
+            if abs(segment["step_width"] - column_length) > 1e-6:
+                raise ValueError(f"course segment {index}: step_width must be {column_length} m (one box column)")
+            sign = 1.0 if kind == "stairs_up" else -1.0
+            for _ in range(int(segment["steps"])):
+                height += sign * segment["step_height"]
+                columns(1, height)
+        elif kind == "box":
+            columns(math.ceil(segment["length"] / column_length - 1e-9), height + segment["height"])
+        elif kind == "gap":
+            x += segment["width"]
+        else:
+            for _ in range(math.ceil(segment["length"] / column_length - 1e-9)):
+                starts.append(x)
+                tops.append(tuple(height + rng.uniform(-segment["amplitude"], segment["amplitude"], 2)))
+                x += column_length
+        spans.append((kind, start, x))
+    if not starts:
+        raise ValueError("a course needs at least one segment with ground")
+    return np.column_stack([np.array(starts), np.array(tops)]), spans

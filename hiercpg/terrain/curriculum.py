@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import mujoco
+import numpy as np
 import torch
 
 from hiercpg.terrain.courses import TERRAIN_TYPES, CourseCfg, make_course_bank
@@ -49,9 +50,17 @@ class CurriculumTerrainCfg:
     friction: float = 1.0
     seed: int = 0
     curriculum: bool = True
+    fixed_course: tuple[tuple[float, float, float], ...] = ()
+    """If given, every env walks this one course (columns: x start, left top, right top) and there is no
+    curriculum: the experiments' courses (hiercpg.terrain.courses.course_from_segments)."""
 
     def make(self, num_envs: int, device: str) -> CurriculumTerrain:
         return CurriculumTerrain(self, num_envs, device)
+
+    @property
+    def course_end(self) -> float:
+        """x where the fixed course's last column ends [m] (inf without a fixed course)."""
+        return self.fixed_course[-1][0] + self.courses.column_length if self.fixed_course else float("inf")
 
 
 class CurriculumTerrain:
@@ -61,12 +70,15 @@ class CurriculumTerrain:
         self.cfg = cfg
         self.num_envs = num_envs
         self.device = device
-        bank = make_course_bank(cfg.courses, cfg.num_levels, cfg.variants, cfg.seed)
+        if cfg.fixed_course:
+            bank = np.array(cfg.fixed_course, dtype=np.float32)[None, None, None]
+        else:
+            bank = make_course_bank(cfg.courses, cfg.num_levels, cfg.variants, cfg.seed)
         self.bank = torch.from_numpy(bank).to(device)  # (types, levels, variants, C, 3)
-        self.num_types = len(TERRAIN_TYPES)
-        self.types = torch.arange(num_envs, device=device) % self.num_types
-        self.levels = torch.randint(0, cfg.max_init_level + 1, (num_envs,), device=device)
-        self.variants = torch.randint(0, cfg.variants, (num_envs,), device=device)
+        num_types, num_levels, num_variants = bank.shape[:3]
+        self.types = torch.arange(num_envs, device=device) % num_types
+        self.levels = torch.randint(0, min(cfg.max_init_level, num_levels - 1) + 1, (num_envs,), device=device)
+        self.variants = torch.randint(0, num_variants, (num_envs,), device=device)
         self.columns = self._courses_of(self.types, self.levels, self.variants)
         self.env_origins_w = torch.zeros(num_envs, 3, device=device)
         self.env_origins_w[:, 0] = 0.5
@@ -142,14 +154,15 @@ class CurriculumTerrain:
     ) -> None:
         """legged_gym's rule at episode end, then a fresh course for the envs in mask."""
         c = self.cfg
-        if c.curriculum and update_curriculum:
+        if c.curriculum and update_curriculum and not c.fixed_course:
             up = distance > c.promote_distance
             down = (distance < c.demote_fraction * commanded_distance) & ~up
             level = self.levels + up.long() - down.long()
             # Robots that solved the top level go to a random level, so the top rows never fill up.
             level = torch.where(level >= c.num_levels, torch.randint_like(level, 0, c.num_levels), level.clamp(min=0))
             self.levels[:] = torch.where(mask, level, self.levels)
-        self.variants[:] = torch.where(mask, torch.randint_like(self.variants, 0, c.variants), self.variants)
+        variants = torch.randint_like(self.variants, 0, self.bank.shape[2])
+        self.variants[:] = torch.where(mask, variants, self.variants)
         self.columns[:] = torch.where(
             mask.view(-1, 1, 1), self._courses_of(self.types, self.levels, self.variants), self.columns
         )
@@ -158,6 +171,8 @@ class CurriculumTerrain:
         """Mean level per type (device tensors)."""
         levels = self.levels.float()
         stats = {}
+        if self.cfg.fixed_course:
+            return stats
         for t, name in enumerate(TERRAIN_TYPES):
             on_type = (self.types == t).float()
             stats[f"Curriculum/level_{name}"] = (levels * on_type).sum() / on_type.sum().clamp(min=1.0)

@@ -1,0 +1,95 @@
+"""Shared pieces of the experiments: the hierarchical env at a fixed command, policies, foot traces."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import torch
+
+from hiercpg.cpg import LEG_NAMES
+from hiercpg.envs.config import CommandCfg, InitStateCfg
+from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
+from hiercpg.rl.config import TrainCfg
+from hiercpg.rl.policy import load_actor
+
+
+def outcome(reached: torch.Tensor, fell: torch.Tensor) -> torch.Tensor:
+    """Success: the robot reached the end of the course and never fell on the way."""
+    return reached & ~fell
+
+
+def hierarchy_env(
+    cfg: DescendingEnvCfg, num_envs: int, vx: float, duration: float, device: str, spinal_checkpoint: str | None
+) -> DescendingEnv:
+    """The descending env at a fixed forward command, without observation noise, longer episodes than the run."""
+    cfg = dataclasses.replace(
+        cfg,
+        num_envs=num_envs,
+        episode_length_s=duration + 1.0,
+        commands=CommandCfg(
+            vx_range=(vx, vx), vy_range=(0.0, 0.0), yaw_rate_range=(0.0, 0.0), resampling_time_s=duration + 1.0
+        ),
+        observations=dataclasses.replace(cfg.observations, add_noise=False),
+        init_state=InitStateCfg(
+            xy_range=0.2, roll_pitch_range=0.0, joint_pos_range=0.05, base_lin_vel_range=0.0, base_ang_vel_range=0.0
+        ),
+        **({"spinal_checkpoint": spinal_checkpoint} if spinal_checkpoint else {}),
+    )
+    return DescendingEnv(cfg, device)
+
+
+def descending_policy(env: DescendingEnv, checkpoint: str | Path, device: str):
+    """The trained descending actor, reading the env's 'policy' group."""
+    return load_actor(
+        checkpoint, env.get_observations(), ["policy"], env.num_actions, TrainCfg(), "a1_descending", device
+    )
+
+
+class FootTrace:
+    """Per step, for one env and some legs: the spinal foot target (offsets zero), the offsets, the executed foot.
+
+    All in the hip frame of each leg (x forward, z up) [m], as in the paper's Fig. 3 and Fig. 4.
+    """
+
+    def __init__(self, env: DescendingEnv, env_index: int, legs: tuple[str, ...]) -> None:
+        self.env, self.index = env, env_index
+        self.legs = [LEG_NAMES.index(leg) for leg in legs]
+        self.names = legs
+        model = env.sim.mj_model
+        self.trunk = model.body("trunk").id
+        self.hips = [model.body(f"{leg}_hip").id for leg in legs]
+        self.feet = [model.site(f"{leg}_foot").id for leg in legs]
+        self.rows: list[dict[str, float]] = []
+
+    def record(self, time: float) -> None:
+        env, i = self.env, self.index
+        cpg = env.cpg
+        saved = cpg.x_off[i].clone(), cpg.z_off[i].clone()
+        cpg.x_off[i], cpg.z_off[i] = 0.0, 0.0
+        spinal = cpg.foot_targets()[i]
+        cpg.x_off[i], cpg.z_off[i] = saved
+        rotation = env.sim.xmat[i, self.trunk]
+        row = {"t": time, "base_x": env.state.base_pos_w[i, 0].item(), "vx": env.state.base_lin_vel_b[i, 0].item()}
+        for name, leg, hip, foot in zip(self.names, self.legs, self.hips, self.feet, strict=True):
+            executed = rotation.T @ (env.sim.site_xpos[i, foot] - env.sim.xpos[i, hip])
+            row |= {
+                f"{name}_x_spinal": spinal[leg, 0].item(),
+                f"{name}_z_spinal": spinal[leg, 2].item(),
+                f"{name}_x_desc": cpg.x_off[i, leg].item(),
+                f"{name}_z_desc": cpg.z_off[i, leg].item(),
+                f"{name}_x_exec": executed[0].item(),
+                f"{name}_z_exec": executed[2].item(),
+            }
+        self.rows.append(row)
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    """Rows of equal keys as CSV."""
+    import csv
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)

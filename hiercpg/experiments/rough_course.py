@@ -1,0 +1,160 @@
+"""Rough course (Fig. 4): one course of stairs, a high obstacle, gaps and uneven ground, N trials per speed.
+
+    python -m hiercpg.experiments.rough_course --checkpoint <descending model or actor>
+        [--spinal_checkpoint FILE] [--course resources/courses/paper_course.json]
+        [--vx 0.5 0.9 1.5 2.0] [--trials 10] [--device D] [--json] [--out docs/experiments]
+
+Each trial starts from a different position on the flat start; success = the trunk passes the end of the
+course without a fall. The course is data: a JSON list of segments in walking order (see
+hiercpg.terrain.courses.SEGMENT_FIELDS). Writes rough_course.csv, rough_course_trace.csv (front-right and
+rear-left foot x, z: spinal output, descending output, executed, for trial 0 at the speed nearest
+0.9 m/s) and rough_course.png with the segments shaded.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hiercpg import RESOURCES_DIR
+from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int
+from hiercpg.envs.descending_env import DescendingEnvCfg
+from hiercpg.experiments.common import FootTrace, descending_policy, hierarchy_env, outcome, write_csv
+from hiercpg.rl.checkpoints import CheckpointError
+from hiercpg.rl.policy import act
+from hiercpg.terrain import CurriculumTerrainCfg
+from hiercpg.terrain.courses import CourseCfg, course_from_segments
+
+DEFAULT_COURSE = RESOURCES_DIR / "courses" / "paper_course.json"
+SEGMENT_COLORS = {
+    "stairs_up": "gold",
+    "stairs_down": "tomato",
+    "box": "royalblue",
+    "gap": "mediumpurple",
+    "uneven": "seagreen",
+}
+
+
+def load_course(path: Path, seed: int = 0) -> tuple[np.ndarray, list[tuple[str, float, float]]]:
+    """Columns and segment spans of a course file, with one-line errors for bad files."""
+    if not path.is_file():
+        raise UsageError(f"course file '{path}' does not exist")
+    try:
+        segments = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise UsageError(f"course file '{path}' is not valid JSON: {error}") from None
+    if not isinstance(segments, list) or not segments:
+        raise UsageError(f"course file '{path}' must hold a non-empty JSON list of segments")
+    return course_from_segments(segments, CourseCfg().column_length, np.random.default_rng(seed))
+
+
+def run_speed(
+    cfg: DescendingEnvCfg,
+    checkpoint: str,
+    spinal: str | None,
+    vx: float,
+    trials: int,
+    device: str,
+    trace_legs: tuple[str, ...] = (),
+) -> tuple[dict, list[dict]]:
+    """Trials at one speed; returns the row and (if trace_legs) trial 0's foot trace."""
+    course_end = cfg.terrain.course_end
+    duration = (course_end - cfg.terrain.courses.column_length) / vx * 1.5 + 4.0
+    env = hierarchy_env(cfg, trials, vx, duration, device, spinal)
+    policy = descending_policy(env, checkpoint, device)
+    trace = FootTrace(env, 0, trace_legs) if trace_legs else None
+    fell = torch.zeros(trials, dtype=torch.bool, device=device)
+    reached = torch.zeros_like(fell)
+    obs = env.get_observations()
+    for step in range(round(duration / env.dt)):
+        obs, _, dones, extras = env.step(act(policy, obs))
+        fell |= dones & ~extras["time_outs"] & ~reached
+        reached |= (env.state.base_pos_w[:, 0] > course_end - 0.3) & ~fell
+        if trace is not None and not (fell[0] or reached[0]):
+            trace.record((step + 1) * env.dt)
+        if bool((fell | reached).all()):
+            break
+    success = outcome(reached, fell)
+    row = {"vx": vx, "trials": trials, "successes": int(success.sum()), "falls": int(fell.sum())}
+    return row, trace.rows if trace is not None else []
+
+
+def plot(
+    trace: list[dict], spans: list[tuple[str, float, float]], legs: tuple[str, ...], vx: float, path: Path
+) -> None:
+    """Foot x and z of the traced legs over time, terrain segments shaded by where the trunk was."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.array([r["t"] for r in trace])
+    base_x = np.array([r["base_x"] for r in trace])
+    fig, axes = plt.subplots(2 * len(legs), 1, figsize=(9, 2.0 * 2 * len(legs)), sharex=True)
+    for k, (leg, axis) in enumerate((leg, axis) for leg in legs for axis in ("z", "x")):
+        ax = axes[k]
+        for kind, start, end in spans:
+            inside = (base_x >= start) & (base_x < end)
+            if kind in SEGMENT_COLORS and inside.any():
+                ax.axvspan(t[inside][0], t[inside][-1], color=SEGMENT_COLORS[kind], alpha=0.2, lw=0)
+        spinal = np.array([r[f"{leg}_{axis}_spinal"] for r in trace])
+        desc = np.array([r[f"{leg}_{axis}_desc"] for r in trace])
+        ax.plot(t, spinal, color="darkorange", lw=1, label="spinal")
+        ax.plot(t, desc, color="tab:blue", lw=1, label="descending")
+        ax.plot(t, [r[f"{leg}_{axis}_exec"] for r in trace], "g:", lw=1.2, label="executed")
+        ax.set_ylabel(f"{leg} {axis} [m]", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=3)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"rough course at {vx} m/s (shaded: stairs up/down, high obstacle, gaps, uneven)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    """Print one line (or JSON object) per speed; write CSVs and the figure under --out."""
+    parser = ArgumentParser(prog="python -m hiercpg.experiments.rough_course", description=__doc__)
+    parser.add_argument("--checkpoint", required=True, help="the descending policy (checkpoint or actor file)")
+    parser.add_argument("--spinal_checkpoint", help="the spinal actor it was trained with (default: committed)")
+    parser.add_argument("--course", type=Path, default=DEFAULT_COURSE)
+    parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 0.9, 1.5, 2.0])
+    parser.add_argument("--trials", type=positive_int, default=10)
+    parser.add_argument("--device", default=None)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--out", type=Path, default=Path("docs/experiments"))
+    args = parser.parse_args(argv)
+    from hiercpg.sim import resolve_device
+
+    try:
+        device = resolve_device(args.device)
+        columns, spans = load_course(args.course)
+        terrain = CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)
+        cfg = dataclasses.replace(DescendingEnvCfg(), terrain=terrain)
+        traced_vx = min(args.vx, key=lambda v: abs(v - 0.9))
+        rows, trace = [], []
+        for vx in args.vx:
+            legs = ("FR", "RL") if vx == traced_vx else ()
+            row, rows_trace = run_speed(cfg, args.checkpoint, args.spinal_checkpoint, vx, args.trials, device, legs)
+            trace = rows_trace or trace
+            rows.append(row)
+            print(
+                json.dumps(row)
+                if args.json
+                else f"vx={vx:.2f} m/s  successes={row['successes']}/{row['trials']}  falls={row['falls']}",
+                flush=True,
+            )
+    except (UsageError, CheckpointError, ValueError) as error:
+        fail(str(error))
+    write_csv(args.out / "rough_course.csv", rows)
+    if trace:
+        write_csv(args.out / "rough_course_trace.csv", trace)
+        plot(trace, spans, ("FR", "RL"), traced_vx, args.out / "rough_course.png")
+    return rows
+
+
+if __name__ == "__main__":
+    main()

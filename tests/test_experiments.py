@@ -1,0 +1,94 @@
+"""Experiment pieces on the CPU: course files -> geometry, the success criterion, bad course files."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from hiercpg import ROOT_DIR
+from hiercpg.experiments.common import outcome
+from hiercpg.experiments.rough_course import DEFAULT_COURSE, load_course
+from hiercpg.terrain import CurriculumTerrainCfg
+from hiercpg.terrain.courses import course_from_segments
+
+
+def test_the_paper_course_has_its_segments_in_order() -> None:
+    columns, spans = load_course(DEFAULT_COURSE)
+    kinds = [k for k, _, _ in spans]
+    assert kinds[:7] == ["flat", "stairs_up", "flat", "stairs_down", "flat", "box", "flat"]
+    assert kinds.count("gap") == 2 and "uneven" in kinds
+    tops = columns[:, 1]
+    steps = np.diff(tops[:16])
+    assert np.allclose(steps[np.abs(steps) > 1e-6][:5], 0.18)  # five 0.18 m risers up
+    box = next((s, e) for k, s, e in spans if k == "box")
+    on_box = (columns[:, 0] >= box[0] - 1e-6) & (columns[:, 0] < box[1] - 1e-6)
+    assert np.allclose(tops[on_box], 0.30)  # stairs down end at 0, the obstacle is 0.30 m high
+    gaps = [(s, e) for k, s, e in spans if k == "gap"]
+    assert all(abs((e - s) - 0.25) < 1e-9 for s, e in gaps)
+    for start, end in gaps:  # no column covers a gap
+        assert not ((columns[:, 0] < end - 1e-6) & (columns[:, 0] + 0.31 > start + 1e-6)).any()
+    uneven = next((s, e) for k, s, e in spans if k == "uneven")
+    rough = columns[(columns[:, 0] >= uneven[0]) & (columns[:, 0] < uneven[1] - 1e-6), 1:]
+    assert np.abs(rough).max() <= 0.08 + 1e-9 and rough.std() > 0.02
+
+
+def test_fixed_course_terrain_gives_every_env_the_course() -> None:
+    columns, _ = course_from_segments(
+        [{"type": "flat", "length": 1.0}, {"type": "gap", "width": 0.4}, {"type": "flat", "length": 1.0}],
+        0.31,
+        np.random.default_rng(0),
+    )
+    cfg = CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)
+    terrain = cfg.make(3, "cpu")
+    assert cfg.course_end == pytest.approx(columns[-1, 0] + 0.31)
+    heights = terrain.heights(torch.tensor([[[0.5, 0.0], [1.4, 0.0], [1.9, 0.0]]]).expand(3, -1, -1))
+    assert torch.allclose(heights[:, 0], torch.zeros(3)) and (heights[:, 1] < -0.5).all()  # flat, then the gap
+    terrain.reset(torch.ones(3, dtype=torch.bool), torch.full((3,), 9.0), torch.ones(3), update_curriculum=True)
+    assert (terrain.levels == 0).all() and terrain.log() == {}
+
+
+def test_success_needs_the_end_and_no_fall() -> None:
+    reached = torch.tensor([True, True, False, False])
+    fell = torch.tensor([False, True, True, False])
+    assert outcome(reached, fell).tolist() == [True, False, False, False]
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("not json", "is not valid JSON"),
+        ("[]", "non-empty JSON list"),
+        ('[{"type": "ramp", "length": 1}]', "type must be one of"),
+        ('[{"type": "gap"}]', "needs numeric width"),
+        ('[{"type": "stairs_up", "step_height": 0.1, "step_width": 0.25, "steps": 3}]', "step_width must be 0.31"),
+    ],
+)
+def test_bad_course_files_are_one_line_errors(tmp_path: Path, content: str, message: str) -> None:
+    course = tmp_path / "course.json"
+    course.write_text(content)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hiercpg.experiments.rough_course",
+            "--checkpoint",
+            "x.pt",
+            "--course",
+            str(course),
+            "--device",
+            "cpu",
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT_DIR,
+        timeout=300,
+    )
+    assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr
+    assert not (tmp_path / "out").exists()
