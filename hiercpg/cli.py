@@ -6,7 +6,9 @@ Bad input ends with one line on stderr and exit code 2, before anything is writt
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from pathlib import Path
 from typing import NoReturn
 
 
@@ -55,3 +57,13 @@ def add_legged_gym_args(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--run_name", default="", help="suffix of the run folder")
     parser.add_argument("--experiment_name", help="folder under logs/ (default: the task's)")
+
+
+def read_json(path: Path, what: str) -> object:
+    """A JSON file's content, or a UsageError naming `what` it should have been."""
+    if not path.is_file():
+        raise UsageError(f"{what} '{path}' does not exist")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise UsageError(f"{what} '{path}' is not valid JSON: {error}") from None

@@ -15,6 +15,8 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from hiercpg.cli import read_json
+
 METADATA_FORMAT = "hiercpg-controller-1"
 
 
@@ -67,10 +69,7 @@ def read_metadata(path: Path) -> dict:
     file = path / "metadata.json"
     if not file.is_file():
         raise ValueError(f"'{path}' is not a hiercpg export folder (no metadata.json)")
-    try:
-        metadata = json.loads(file.read_text())
-    except json.JSONDecodeError as error:
-        raise ValueError(f"'{file}' is not valid JSON: {error}") from None
-    if metadata.get("format") != METADATA_FORMAT:
-        raise ValueError(f"'{file}' is not hiercpg controller metadata (format {metadata.get('format')!r})")
+    metadata = read_json(file, "controller metadata")
+    if not isinstance(metadata, dict) or metadata.get("format") != METADATA_FORMAT:
+        raise ValueError(f"'{file}' is not hiercpg controller metadata")
     return metadata

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from hiercpg import RESOURCES_DIR
-from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int
+from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int, read_json
 from hiercpg.envs.descending_env import DescendingEnvCfg
 from hiercpg.experiments.common import FootTrace, descending_policy, hierarchy_env, outcome, write_csv
 from hiercpg.rl.checkpoints import CheckpointError
@@ -41,12 +41,7 @@ SEGMENT_COLORS = {
 
 def load_course(path: Path, seed: int = 0) -> tuple[np.ndarray, list[tuple[str, float, float]]]:
     """Columns and segment spans of a course file, with one-line errors for bad files."""
-    if not path.is_file():
-        raise UsageError(f"course file '{path}' does not exist")
-    try:
-        segments = json.loads(path.read_text())
-    except json.JSONDecodeError as error:
-        raise UsageError(f"course file '{path}' is not valid JSON: {error}") from None
+    segments = read_json(path, "course file")
     if not isinstance(segments, list) or not segments:
         raise UsageError(f"course file '{path}' must hold a non-empty JSON list of segments")
     return course_from_segments(segments, CourseCfg().column_length, np.random.default_rng(seed))
