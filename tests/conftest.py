@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import pytest
+import torch
+from tensordict import TensorDict
 
 from hiercpg.envs.config import EnvCfg, InitStateCfg
+from hiercpg.rl.config import TrainCfg
+from hiercpg.rl.policy import make_actor, save_actor
 from hiercpg.sim import resolve_device
 
 CPU = "cpu"
@@ -23,3 +28,14 @@ def small_cfg(num_envs: int = 4, **changes: object) -> EnvCfg:
 @pytest.fixture(scope="session")
 def cpu_device() -> str:
     return resolve_device(CPU)
+
+
+def random_actor_file(path: Path, obs: torch.Tensor, groups: list[str], task: str, seed: int) -> torch.nn.Module:
+    """A randomly initialised actor (with random normaliser statistics), saved as an actor file."""
+    torch.manual_seed(seed)
+    actor = make_actor(TensorDict({groups[0]: obs}, batch_size=[obs.shape[0]]), groups, 8, TrainCfg())
+    # Non-trivial normaliser statistics, so that the export must carry them.
+    actor.obs_normalizer._mean.uniform_(-0.5, 0.5)
+    actor.obs_normalizer._std.uniform_(0.5, 2.0)
+    save_actor(actor, path, task, obs.shape[1], 8)
+    return actor.eval()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +16,7 @@ from hiercpg.experiments.common import outcome
 from hiercpg.experiments.rough_course import DEFAULT_COURSE, load_course
 from hiercpg.terrain import CurriculumTerrainCfg
 from hiercpg.terrain.courses import course_from_segments
+from tests.conftest import random_actor_file
 
 
 def test_the_paper_course_has_its_segments_in_order() -> None:
@@ -92,3 +94,84 @@ def test_bad_course_files_are_one_line_errors(tmp_path: Path, content: str, mess
     )
     assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr
     assert not (tmp_path / "out").exists()
+
+
+@pytest.fixture(scope="module")
+def random_policies(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """Untrained spinal and descending actors: enough to run the experiment commands end to end."""
+    root = tmp_path_factory.mktemp("policies")
+    random_actor_file(root / "spinal.pt", torch.zeros(1, 64), ["policy"], "a1_spinal", 0)
+    random_actor_file(root / "desc.pt", torch.zeros(1, 251), ["policy"], "a1_descending", 1)
+    return root / "spinal.pt", root / "desc.pt"
+
+
+def run_module(module: str, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", module, *args], capture_output=True, text=True, cwd=ROOT_DIR, timeout=600
+    )
+
+
+def test_rough_course_command_writes_its_table_trace_and_figure(
+    random_policies: tuple[Path, Path], tmp_path: Path
+) -> None:
+    spinal, desc = random_policies
+    course = tmp_path / "short.json"
+    course.write_text('[{"type": "flat", "length": 1.0}, {"type": "box", "height": 0.1, "length": 0.6}]')
+    result = run_module(
+        "hiercpg.experiments.rough_course",
+        "--checkpoint",
+        str(desc),
+        "--spinal_checkpoint",
+        str(spinal),
+        "--course",
+        str(course),
+        "--vx",
+        "1.0",
+        "--trials",
+        "2",
+        "--device",
+        "cpu",
+        "--json",
+        "--out",
+        str(tmp_path / "out"),
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    row = json.loads(result.stdout.strip().splitlines()[-1])
+    assert set(row) == {"vx", "trials", "successes", "falls"} and row["trials"] == 2
+    assert row["successes"] + row["falls"] <= 2
+    assert {p.name for p in (tmp_path / "out").iterdir()} == {
+        "rough_course.csv",
+        "rough_course_trace.csv",
+        "rough_course.png",
+    }
+
+
+def test_flat_ablation_command_switches_the_descending_policy_off(
+    random_policies: tuple[Path, Path], tmp_path: Path
+) -> None:
+    spinal, desc = random_policies
+    result = run_module(
+        "hiercpg.experiments.flat_ablation",
+        "--checkpoint",
+        str(desc),
+        "--spinal_checkpoint",
+        str(spinal),
+        "--vx",
+        "1.0",
+        "--num_envs",
+        "2",
+        "--device",
+        "cpu",
+        "--json",
+        "--out",
+        str(tmp_path / "out"),
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    row = json.loads(result.stdout.strip().splitlines()[-1])
+    assert {"mean_vx_on", "mean_vx_off", "change", "falls"} <= set(row)
+    trace = (tmp_path / "out" / "flat_ablation_trace.csv").read_text().splitlines()
+    header = trace[0].split(",")
+    offsets = [abs(float(line.split(",")[header.index("FR_x_desc")])) for line in trace[1:]]
+    times = [float(line.split(",")[0]) for line in trace[1:]]
+    assert all(o == 0.0 for o, t in zip(offsets, times, strict=True) if 5.0 < t <= 10.0)  # off: zero offsets
+    assert any(o > 0.0 for o, t in zip(offsets, times, strict=True) if t > 10.0)  # on again

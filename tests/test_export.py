@@ -14,22 +14,8 @@ import torch
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.export import export
-from hiercpg.rl.config import TrainCfg
-from hiercpg.rl.policy import make_actor, save_actor
 from hiercpg.sim2sim import load_controller
-from tests.conftest import small_cfg
-
-
-def random_actor_file(path: Path, obs: torch.Tensor, groups: list[str], task: str, seed: int) -> torch.nn.Module:
-    from tensordict import TensorDict
-
-    torch.manual_seed(seed)
-    actor = make_actor(TensorDict({groups[0]: obs}, batch_size=[obs.shape[0]]), groups, 8, TrainCfg())
-    # Non-trivial normaliser statistics, so that the export must carry them.
-    actor.obs_normalizer._mean.uniform_(-0.5, 0.5)
-    actor.obs_normalizer._std.uniform_(0.5, 2.0)
-    save_actor(actor, path, task, obs.shape[1], 8)
-    return actor.eval()
+from tests.conftest import random_actor_file, small_cfg
 
 
 def live_commands(env: LeggedEnv, action: torch.Tensor) -> torch.Tensor:
