@@ -47,8 +47,11 @@ class DelayBuffer:
         if reset is not None:
             self.history[:] = torch.where(reset.view(1, -1, 1), values.unsqueeze(0), self.history)
 
-    def read(self, delay: int) -> torch.Tensor:
-        """The values pushed `delay` steps ago (N, width)."""
-        if not 0 <= delay <= self.max_delay:
-            raise ValueError(f"delay {delay} is outside 0..{self.max_delay}")
-        return self.history[(self.head - delay) % self.history.shape[0]]
+    def read(self, delay: int | torch.Tensor) -> torch.Tensor:
+        """The values pushed `delay` steps ago (N, width); delay is one int or one per env (N,)."""
+        if isinstance(delay, int):
+            if not 0 <= delay <= self.max_delay:
+                raise ValueError(f"delay {delay} is outside 0..{self.max_delay}")
+            return self.history[(self.head - delay) % self.history.shape[0]]
+        rows = (self.head - delay.clamp(0, self.max_delay)) % self.history.shape[0]
+        return self.history[rows, torch.arange(self.history.shape[1], device=rows.device)]

@@ -55,3 +55,30 @@ def test_env_delays_only_the_chosen_group_of_the_chosen_policy(cpu_device: str) 
         assert torch.equal(obs["policy"][:, other], clean[-1][:, other])
         assert torch.equal(obs["policy"][:, imu], clean[max(len(clean) - 1 - 3, 0)][:, imu]), step
     assert len(imu) == 9  # projected gravity, base linear and angular velocity
+
+
+def test_per_env_delays_read_each_envs_own_past() -> None:
+    buffer = DelayBuffer(num_envs=3, width=1, max_delay=4, device="cpu")
+    for step in range(6):
+        buffer.push(torch.full((3, 1), float(step)), reset=torch.ones(3, dtype=torch.bool) if step == 0 else None)
+    assert buffer.read(torch.tensor([0, 2, 4])).flatten().tolist() == [5.0, 3.0, 1.0]
+
+
+def test_env_set_delays_per_env_and_per_policy(cpu_device: str) -> None:
+    from hiercpg.envs.config import ObservationCfg
+    from hiercpg.envs.legged_env import LeggedEnv
+    from tests.conftest import small_cfg
+
+    env = LeggedEnv(small_cfg(3, observations=ObservationCfg(add_noise=False)), cpu_device)
+    joints = env.delay_columns(("joints",))
+    env.set_delays(torch.tensor([0, 2, 2]), joints.expand(3, -1), spinal=torch.tensor([True, True, False]),
+                   descending=torch.zeros(3, dtype=torch.bool))
+    clean = [env.get_observations()["critic"].clone()]
+    for _ in range(5):
+        obs = env.step(torch.zeros(3, 8))[0]
+        clean.append(obs["critic"].clone())
+    past = clean[-3]
+    assert torch.equal(obs["policy"][0], clean[-1][0])  # no delay
+    assert torch.equal(obs["policy"][1, joints], past[1, joints])  # 2-step delay of the joint states
+    assert torch.equal(obs["policy"][1, ~joints], clean[-1][1, ~joints])
+    assert torch.equal(obs["policy"][2], clean[-1][2])  # delayed, but only for the descending policy

@@ -78,11 +78,11 @@ class DescendingEnv(LeggedEnv):
         whose inputs are delayed.
         """
         spinal_columns = self.obs_layout.slices[self.cfg.spinal_terms[-1].name].stop
-        policy = self.cfg.delay.policy
+        spinal = torch.where(self._delay_spinal.unsqueeze(1), delayed, noisy)
         return TensorDict(
             {
-                "policy": delayed if policy in ("descending", "both") else noisy,
-                "spinal": (delayed if policy in ("spinal", "both") else noisy)[:, :spinal_columns],
+                "policy": torch.where(self._delay_descending.unsqueeze(1), delayed, noisy),
+                "spinal": spinal[:, :spinal_columns],
                 "critic": clean,
             },
             batch_size=[self.num_envs],

@@ -96,7 +96,6 @@ class LeggedEnv(VecEnv):
         self.obs_layout = ObservationLayout(cfg.observations.terms, self.state)
         self.num_obs = self.obs_layout.size
         self._setup_delay()
-        self._just_reset = torch.ones(n, dtype=torch.bool, device=device)
         self._obs = self._compute_observations()
 
     # ----------------------------------------------------------------------------------------- setup
@@ -260,31 +259,50 @@ class LeggedEnv(VecEnv):
         )
 
     def _observation_groups(self, noisy: torch.Tensor, delayed: torch.Tensor, clean: torch.Tensor) -> TensorDict:
-        """'policy' (the spinal policy's input here; delayed if the delay applies to it), 'critic' (clean)."""
-        policy = delayed if self.cfg.delay.policy in ("spinal", "both") else noisy
+        """'policy' (the spinal policy's input here; delayed where the delay applies to it), 'critic' (clean)."""
+        policy = torch.where(self._delay_spinal.unsqueeze(1), delayed, noisy)
         return TensorDict({"policy": policy, "critic": clean}, batch_size=[self.num_envs], device=self.device)
 
     def _setup_delay(self) -> None:
-        """A ring buffer of observations when cfg.delay asks for a sensorimotor delay (experiments only)."""
+        """cfg.delay for every env (no delay while training); experiments change it with set_delays()."""
         delay = self.cfg.delay
-        self._delay_buffer = None
-        if delay.steps == 0:
-            return
-        groups = SENSOR_GROUPS if "all" in delay.groups else delay.groups
+        n = self.num_envs
+        columns = self.delay_columns(delay.groups) if delay.steps else torch.zeros(self.num_obs, dtype=torch.bool)
+        self.set_delays(
+            torch.full((n,), delay.steps, device=self.device),
+            columns.expand(n, -1),
+            torch.full((n,), delay.policy in ("spinal", "both"), device=self.device),
+            torch.full((n,), delay.policy in ("descending", "both"), device=self.device),
+        )
+
+    def delay_columns(self, groups: tuple[str, ...]) -> torch.Tensor:
+        """(num_obs,) bool: the observation columns of the given sensor groups ("all" = every sensor)."""
+        groups = SENSOR_GROUPS if "all" in groups else groups
         columns = [c for group in groups for c in self.obs_layout.group_columns(group)]
         if not columns:
-            raise ValueError(f"no observation term belongs to the delayed groups {delay.groups}")
-        self._delay_columns = torch.tensor(sorted(columns), device=self.device)
-        self._delay_buffer = DelayBuffer(self.num_envs, self.num_obs, delay.steps, self.device)
+            raise ValueError(f"no observation term belongs to the delayed groups {groups}")
+        mask = torch.zeros(self.num_obs, dtype=torch.bool, device=self.device)
+        mask[columns] = True
+        return mask
+
+    def set_delays(
+        self, steps: torch.Tensor, columns: torch.Tensor, spinal: torch.Tensor, descending: torch.Tensor
+    ) -> None:
+        """Per-env delays: steps (N,) policy steps, columns (N, num_obs) which columns, and whose inputs
+        (spinal (N,), descending (N,) bools). Histories restart from the next observation."""
+        max_delay = int(steps.max())
+        self._delay_buffer = DelayBuffer(self.num_envs, self.num_obs, max_delay, self.device) if max_delay else None
+        self._delay_steps = steps.to(self.device).long()
+        self._delay_mask = columns.to(self.device) & (self._delay_steps > 0).unsqueeze(1)
+        self._delay_spinal, self._delay_descending = spinal.to(self.device), descending.to(self.device)
+        self._just_reset = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
 
     def _delayed(self, obs: torch.Tensor) -> torch.Tensor:
-        """obs with the delayed groups' columns taken from cfg.delay.steps policy steps ago."""
+        """obs with each env's delayed columns taken from its delay's policy steps ago."""
         if self._delay_buffer is None:
             return obs
         self._delay_buffer.push(obs, reset=self._just_reset)
-        delayed = obs.clone()
-        delayed[:, self._delay_columns] = self._delay_buffer.read(self.cfg.delay.steps)[:, self._delay_columns]
-        return delayed
+        return torch.where(self._delay_mask, self._delay_buffer.read(self._delay_steps), obs)
 
     # ---------------------------------------------------------------------------------------- resets
     def reset_idx(self, env_ids: torch.Tensor) -> None:
