@@ -71,8 +71,12 @@ def test_env_set_delays_per_env_and_per_policy(cpu_device: str) -> None:
 
     env = LeggedEnv(small_cfg(3, observations=ObservationCfg(add_noise=False)), cpu_device)
     joints = env.delay_columns(("joints",))
-    env.set_delays(torch.tensor([0, 2, 2]), joints.expand(3, -1), spinal=torch.tensor([True, True, False]),
-                   descending=torch.zeros(3, dtype=torch.bool))
+    env.set_delays(
+        torch.tensor([0, 2, 2]),
+        joints.expand(3, -1),
+        spinal=torch.tensor([True, True, False]),
+        descending=torch.zeros(3, dtype=torch.bool),
+    )
     clean = [env.get_observations()["critic"].clone()]
     for _ in range(5):
         obs = env.step(torch.zeros(3, 8))[0]

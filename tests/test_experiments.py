@@ -175,3 +175,33 @@ def test_flat_ablation_command_switches_the_descending_policy_off(
     times = [float(line.split(",")[0]) for line in trace[1:]]
     assert all(o == 0.0 for o, t in zip(offsets, times, strict=True) if 5.0 < t <= 10.0)  # off: zero offsets
     assert any(o > 0.0 for o, t in zip(offsets, times, strict=True) if t > 10.0)  # on again
+
+
+def test_delay_command_runs_every_condition_in_one_batch(random_policies: tuple[Path, Path], tmp_path: Path) -> None:
+    spinal, desc = random_policies
+    result = run_module(
+        "hiercpg.experiments.delays",
+        "--checkpoint",
+        str(desc),
+        "--spinal_checkpoint",
+        str(spinal),
+        "--delays_ms",
+        "30",
+        "--terrains",
+        "flat",
+        "--trials",
+        "1",
+        "--device",
+        "cpu",
+        "--json",
+        "--out",
+        str(tmp_path / "out"),
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    rows = [json.loads(line) for line in result.stdout.splitlines() if line.startswith("{")]
+    conditions = {(r["policy"], r["group"]) for r in rows}
+    assert ("descending", "vision") in conditions and ("spinal", "vision") not in conditions  # no map for the spine
+    assert len(rows) == 1 + 7 and all(0.0 <= r["success"] <= 1.0 for r in rows)
+    assert (tmp_path / "out" / "delays.png").is_file()
+    bad = run_module("hiercpg.experiments.delays", "--checkpoint", str(desc), "--delays_ms", "15")
+    assert bad.returncode == 2 and "multiples of the 10 ms" in bad.stderr

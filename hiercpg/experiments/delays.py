@@ -1,0 +1,191 @@
+"""Sensorimotor delays (Fig. 5): success rates at 0.9 m/s on six terrains for delays of one sensor group
+at a time (IMU, joint states, height map, all) in one policy's inputs at a time (spinal or descending).
+
+    python -m hiercpg.experiments.delays --checkpoint <descending policy> [--spinal_checkpoint FILE]
+        [--delays_ms 10 30 50 90 170 250 330] [--trials 5] [--vx 0.9] [--device D] [--json] [--out DIR]
+
+Every (policy, group, delay, trial) is one env of one batch per terrain, with its own ring buffer (the
+policies were trained without delay). The height map only reaches the descending policy. Writes
+delays.csv and delays.png (one heat map per policy and terrain; the delay also as a share of the gait
+cycle, measured from the CPG frequencies of the undelayed robots).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int
+from hiercpg.envs.descending_env import DescendingEnvCfg
+from hiercpg.experiments.common import descending_policy, hierarchy_env, outcome, write_csv
+from hiercpg.rl.checkpoints import CheckpointError
+from hiercpg.rl.policy import act
+from hiercpg.terrain import CurriculumTerrainCfg
+from hiercpg.terrain.courses import CourseCfg, course_from_segments
+
+START = [{"type": "flat", "length": 2.0}]
+END = [{"type": "flat", "length": 2.0}]
+TERRAINS = {
+    "flat": [{"type": "flat", "length": 4.0}],
+    "uneven": [{"type": "uneven", "amplitude": 0.08, "length": 4.0}],
+    "upstairs": [{"type": "stairs_up", "step_height": 0.18, "step_width": 0.31, "steps": 5}],
+    "downstairs": [
+        {"type": "flat", "length": 0.0},
+        {"type": "stairs_down", "step_height": 0.18, "step_width": 0.31, "steps": 5},
+    ],
+    "high_obstacle": [{"type": "box", "height": 0.30, "length": 1.0}],
+    "gaps": [{"type": "gap", "width": 0.25}, {"type": "flat", "length": 1.24}, {"type": "gap", "width": 0.25}],
+}
+"""Each terrain is START + segments + END (downstairs starts on a 0.9 m platform: see course())."""
+CONDITIONS = (
+    ("spinal", "imu"),
+    ("spinal", "joints"),
+    ("spinal", "all"),
+    ("descending", "imu"),
+    ("descending", "joints"),
+    ("descending", "vision"),
+    ("descending", "all"),
+)
+
+
+def course(terrain: str) -> np.ndarray:
+    segments = START + TERRAINS[terrain] + END
+    if terrain == "downstairs":  # walk off a platform as high as the stairs are deep
+        segments = [
+            {"type": "stairs_up", "step_height": 0.9, "step_width": 0.31, "steps": 1},
+            {"type": "flat", "length": 1.7},
+            *TERRAINS[terrain],
+            *END,
+        ]
+    columns, _ = course_from_segments(segments, CourseCfg().column_length, np.random.default_rng(0))
+    return columns
+
+
+def run_terrain(
+    terrain: str, checkpoint: str, spinal: str | None, vx: float, delays: list[int], trials: int, device: str
+) -> tuple[list[dict], float]:
+    """All conditions x delays x trials on one terrain; returns rows and the mean gait period [s]."""
+    columns = course(terrain)
+    cfg = dataclasses.replace(
+        DescendingEnvCfg(),
+        terrain=CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False),
+    )
+    course_end = cfg.terrain.course_end
+    # Row 0 of the grid: no delay (the reference and the gait period); then every condition and delay.
+    grid = [("none", "none", 0)] + [(p, g, d) for (p, g), d in itertools.product(CONDITIONS, delays)]
+    num_envs = len(grid) * trials
+    duration = course_end / vx * 1.5 + 3.0
+    env = hierarchy_env(cfg, num_envs, vx, duration, device, spinal)
+    steps = torch.tensor([d for _, _, d in grid], device=device).repeat_interleave(trials)
+    columns_mask = torch.stack(
+        [
+            env.delay_columns((g,)) if g != "none" else torch.zeros(env.num_obs, dtype=torch.bool, device=device)
+            for _, g, _ in grid
+        ]
+    ).repeat_interleave(trials, dim=0)
+    to_spinal = torch.tensor([p == "spinal" for p, _, _ in grid], device=device).repeat_interleave(trials)
+    env.set_delays(steps, columns_mask, to_spinal, ~to_spinal & (steps > 0))
+    policy = descending_policy(env, checkpoint, device)
+    fell = torch.zeros(num_envs, dtype=torch.bool, device=device)
+    reached = torch.zeros_like(fell)
+    frequency = []
+    obs = env.get_observations()
+    for _ in range(round(duration / env.dt)):
+        obs, _, dones, extras = env.step(act(policy, obs))
+        fell |= dones & ~extras["time_outs"] & ~reached
+        reached |= (env.state.base_pos_w[:, 0] > course_end - 0.3) & ~fell
+        frequency.append(env.cpg.nu[:trials].mean())
+        if bool((fell | reached).all()):
+            break
+    success = outcome(reached, fell).view(len(grid), trials).float().mean(dim=1)
+    period = 2.0 * math.pi / torch.stack(frequency).mean().clamp(min=1e-6).item()
+    rows = [
+        {
+            "terrain": terrain,
+            "policy": p,
+            "group": g,
+            "delay_ms": d * round(env.dt * 1000),
+            "delay_gait_share": round(d * env.dt / period, 3),
+            "success": round(s, 3),
+        }
+        for (p, g, d), s in zip(grid, success.tolist(), strict=True)
+    ]
+    return rows, period
+
+
+def plot(rows: list[dict], delays_ms: list[int], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    terrains = list(dict.fromkeys(r["terrain"] for r in rows))
+    fig, axes = plt.subplots(len(terrains), 2, figsize=(10, 1.6 * len(terrains) + 1), squeeze=False)
+    for i, terrain in enumerate(terrains):
+        for j, policy in enumerate(("spinal", "descending")):
+            groups = [g for p, g in CONDITIONS if p == policy]
+            cell = {(r["group"], r["delay_ms"]): r for r in rows if r["terrain"] == terrain and r["policy"] == policy}
+            grid = np.array([[cell[(g, d)]["success"] for d in delays_ms] for g in groups])
+            ax = axes[i, j]
+            ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
+            ax.set_yticks(range(len(groups)), groups, fontsize=7)
+            shares = [cell[(groups[0], d)]["delay_gait_share"] for d in delays_ms]
+            ax.set_xticks(
+                range(len(delays_ms)), [f"{d}\n{s:.0%}" for d, s in zip(delays_ms, shares, strict=True)], fontsize=6
+            )
+            for (y, x), value in np.ndenumerate(grid):
+                ax.text(x, y, f"{value:.1f}", ha="center", va="center", fontsize=6)
+            ax.set_title(f"{terrain}: {policy} policy delayed", fontsize=8)
+    fig.supxlabel("delay [ms] / share of the gait cycle", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    parser = ArgumentParser(prog="python -m hiercpg.experiments.delays", description=__doc__)
+    parser.add_argument("--checkpoint", required=True)
+    parser.add_argument("--spinal_checkpoint")
+    parser.add_argument("--delays_ms", type=int, nargs="+", default=[10, 30, 50, 90, 170, 250, 330])
+    parser.add_argument("--terrains", nargs="+", default=list(TERRAINS), choices=list(TERRAINS))
+    parser.add_argument("--trials", type=positive_int, default=5)
+    parser.add_argument("--vx", type=float, default=0.9)
+    parser.add_argument("--device", default=None)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--out", type=Path, default=Path("docs/experiments"))
+    args = parser.parse_args(argv)
+    if any(d <= 0 or d % 10 for d in args.delays_ms):
+        fail("--delays_ms must be positive multiples of the 10 ms policy step")
+    from hiercpg.sim import resolve_device
+
+    rows = []
+    try:
+        device = resolve_device(args.device)
+        steps = [d // 10 for d in args.delays_ms]
+        for terrain in args.terrains:
+            terrain_rows, period = run_terrain(
+                terrain, args.checkpoint, args.spinal_checkpoint, args.vx, steps, args.trials, device
+            )
+            rows += terrain_rows
+            for row in terrain_rows:
+                print(
+                    json.dumps(row)
+                    if args.json
+                    else f"{terrain:14s} {row['policy']:10s} {row['group']:7s} {row['delay_ms']:4d} ms "
+                    f"({row['delay_gait_share']:.0%} of {period:.2f} s)  success {row['success']:.1f}",
+                    flush=True,
+                )
+    except (UsageError, CheckpointError, ValueError) as error:
+        fail(str(error))
+    write_csv(args.out / "delays.csv", rows)
+    plot([r for r in rows if r["policy"] != "none"], args.delays_ms, args.out / "delays.png")
+    return rows
+
+
+if __name__ == "__main__":
+    main()
