@@ -67,3 +67,8 @@ def read_json(path: Path, what: str) -> object:
         return json.loads(path.read_text())
     except json.JSONDecodeError as error:
         raise UsageError(f"{what} '{path}' is not valid JSON: {error}") from None
+
+
+def print_row(row: dict, as_json: bool, text: str) -> None:
+    """One result row: as a JSON object (--json) or as the given human-readable line."""
+    print(json.dumps(row) if as_json else text, flush=True)

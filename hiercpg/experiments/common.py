@@ -5,13 +5,33 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import numpy as np
 import torch
 
+from hiercpg.cli import ArgumentParser
 from hiercpg.cpg import LEG_NAMES
 from hiercpg.envs.config import CommandCfg, InitStateCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import load_actor
+from hiercpg.terrain import CurriculumTerrainCfg
+
+
+def experiment_parser(prog: str, description: str | None) -> ArgumentParser:
+    """The flags every experiment takes: the descending policy, its spinal actor, device, --json, --out."""
+    parser = ArgumentParser(prog=prog, description=description)
+    parser.add_argument("--checkpoint", required=True, help="the descending policy (checkpoint or actor file)")
+    parser.add_argument("--spinal_checkpoint", help="the spinal actor it was trained with (default: committed)")
+    parser.add_argument("--device", default=None)
+    parser.add_argument("--json", action="store_true", help="one JSON object per row")
+    parser.add_argument("--out", type=Path, default=Path("docs/experiments"), help="folder for CSVs and figures")
+    return parser
+
+
+def course_env_cfg(columns: np.ndarray) -> DescendingEnvCfg:
+    """The descending env on one fixed course (no curriculum) for every env."""
+    terrain = CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)
+    return dataclasses.replace(DescendingEnvCfg(), terrain=terrain)
 
 
 def outcome(reached: torch.Tensor, fell: torch.Tensor) -> torch.Tensor:

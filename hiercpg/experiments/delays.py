@@ -12,21 +12,23 @@ cycle, measured from the CPG frequencies of the undelayed robots).
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int
-from hiercpg.envs.descending_env import DescendingEnvCfg
-from hiercpg.experiments.common import descending_policy, hierarchy_env, outcome, write_csv
+from hiercpg.cli import UsageError, fail, positive_int, print_row
+from hiercpg.experiments.common import (
+    descending_policy,
+    experiment_parser,
+    hierarchy_env,
+    outcome,
+    write_csv,
+)
 from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.rl.policy import act
-from hiercpg.terrain import CurriculumTerrainCfg
 from hiercpg.terrain.courses import CourseCfg, course_from_segments
 
 START = [{"type": "flat", "length": 2.0}]
@@ -72,10 +74,7 @@ def run_terrain(
 ) -> tuple[list[dict], float]:
     """All conditions x delays x trials on one terrain; returns rows and the mean gait period [s]."""
     columns = course(terrain)
-    cfg = dataclasses.replace(
-        DescendingEnvCfg(),
-        terrain=CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False),
-    )
+    cfg = course_env_cfg(columns)
     course_end = cfg.terrain.course_end
     # Row 0 of the grid: no delay (the reference and the gait period); then every condition and delay.
     grid = [("none", "none", 0)] + [(p, g, d) for (p, g), d in itertools.product(CONDITIONS, delays)]
@@ -148,16 +147,11 @@ def plot(rows: list[dict], delays_ms: list[int], path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
-    parser = ArgumentParser(prog="python -m hiercpg.experiments.delays", description=__doc__)
-    parser.add_argument("--checkpoint", required=True)
-    parser.add_argument("--spinal_checkpoint")
+    parser = experiment_parser("python -m hiercpg.experiments.delays", __doc__)
     parser.add_argument("--delays_ms", type=int, nargs="+", default=[10, 30, 50, 90, 170, 250, 330])
     parser.add_argument("--terrains", nargs="+", default=list(TERRAINS), choices=list(TERRAINS))
     parser.add_argument("--trials", type=positive_int, default=5)
     parser.add_argument("--vx", type=float, default=0.9)
-    parser.add_argument("--device", default=None)
-    parser.add_argument("--json", action="store_true")
-    parser.add_argument("--out", type=Path, default=Path("docs/experiments"))
     args = parser.parse_args(argv)
     if any(d <= 0 or d % 10 for d in args.delays_ms):
         fail("--delays_ms must be positive multiples of the 10 ms policy step")
@@ -173,12 +167,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
             )
             rows += terrain_rows
             for row in terrain_rows:
-                print(
-                    json.dumps(row)
-                    if args.json
-                    else f"{terrain:14s} {row['policy']:10s} {row['group']:7s} {row['delay_ms']:4d} ms "
+                print_row(
+                    row,
+                    args.json,
+                    f"{terrain:14s} {row['policy']:10s} {row['group']:7s} {row['delay_ms']:4d} ms "
                     f"({row['delay_gait_share']:.0%} of {period:.2f} s)  success {row['success']:.1f}",
-                    flush=True,
                 )
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))

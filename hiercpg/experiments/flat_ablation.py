@@ -12,15 +12,14 @@ speed; front-right foot x, z of robot 0 at the speed nearest 1.0 m/s) and flat_a
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int
+from hiercpg.cli import UsageError, fail, positive_int, print_row
 from hiercpg.envs.descending_env import DescendingEnvCfg
-from hiercpg.experiments.common import FootTrace, descending_policy, hierarchy_env, write_csv
+from hiercpg.experiments.common import FootTrace, descending_policy, experiment_parser, hierarchy_env, write_csv
 from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.rl.policy import act
 from hiercpg.terrain import FlatTerrainCfg
@@ -100,14 +99,9 @@ def plot(velocities: dict[float, list[dict]], foot: list[dict], foot_vx: float, 
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
-    parser = ArgumentParser(prog="python -m hiercpg.experiments.flat_ablation", description=__doc__)
-    parser.add_argument("--checkpoint", required=True)
-    parser.add_argument("--spinal_checkpoint")
+    parser = experiment_parser("python -m hiercpg.experiments.flat_ablation", __doc__)
     parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0])
     parser.add_argument("--num_envs", type=positive_int, default=20)
-    parser.add_argument("--device", default=None)
-    parser.add_argument("--json", action="store_true")
-    parser.add_argument("--out", type=Path, default=Path("docs/experiments"))
     args = parser.parse_args(argv)
     from hiercpg.sim import resolve_device
 
@@ -121,12 +115,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
             )
             foot = trace or foot
             rows.append(row)
-            print(
-                json.dumps(row)
-                if args.json
-                else f"vx={vx:.2f}  on={row['mean_vx_on']:.3f}  off={row['mean_vx_off']:.3f}  "
+            print_row(
+                row,
+                args.json,
+                f"vx={vx:.2f}  on={row['mean_vx_on']:.3f}  off={row['mean_vx_off']:.3f}  "
                 f"change={row['change']:+.3f} m/s  falls={row['falls']}/{row['num_envs']}",
-                flush=True,
             )
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))

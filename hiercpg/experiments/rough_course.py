@@ -13,20 +13,25 @@ rear-left foot x, z: spinal output, descending output, executed, for trial 0 at 
 
 from __future__ import annotations
 
-import dataclasses
-import json
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from hiercpg import RESOURCES_DIR
-from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int, read_json
+from hiercpg.cli import UsageError, fail, positive_int, print_row, read_json
 from hiercpg.envs.descending_env import DescendingEnvCfg
-from hiercpg.experiments.common import FootTrace, descending_policy, hierarchy_env, outcome, write_csv
+from hiercpg.experiments.common import (
+    FootTrace,
+    course_env_cfg,
+    descending_policy,
+    experiment_parser,
+    hierarchy_env,
+    outcome,
+    write_csv,
+)
 from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.rl.policy import act
-from hiercpg.terrain import CurriculumTerrainCfg
 from hiercpg.terrain.courses import CourseCfg, course_from_segments
 
 DEFAULT_COURSE = RESOURCES_DIR / "courses" / "paper_course.json"
@@ -112,23 +117,17 @@ def plot(
 
 def main(argv: list[str] | None = None) -> list[dict]:
     """Print one line (or JSON object) per speed; write CSVs and the figure under --out."""
-    parser = ArgumentParser(prog="python -m hiercpg.experiments.rough_course", description=__doc__)
-    parser.add_argument("--checkpoint", required=True, help="the descending policy (checkpoint or actor file)")
-    parser.add_argument("--spinal_checkpoint", help="the spinal actor it was trained with (default: committed)")
+    parser = experiment_parser("python -m hiercpg.experiments.rough_course", __doc__)
     parser.add_argument("--course", type=Path, default=DEFAULT_COURSE)
     parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 0.9, 1.5, 2.0])
     parser.add_argument("--trials", type=positive_int, default=10)
-    parser.add_argument("--device", default=None)
-    parser.add_argument("--json", action="store_true")
-    parser.add_argument("--out", type=Path, default=Path("docs/experiments"))
     args = parser.parse_args(argv)
     from hiercpg.sim import resolve_device
 
     try:
         device = resolve_device(args.device)
         columns, spans = load_course(args.course)
-        terrain = CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)
-        cfg = dataclasses.replace(DescendingEnvCfg(), terrain=terrain)
+        cfg = course_env_cfg(columns)
         traced_vx = min(args.vx, key=lambda v: abs(v - 0.9))
         rows, trace = [], []
         for vx in args.vx:
@@ -136,11 +135,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
             row, rows_trace = run_speed(cfg, args.checkpoint, args.spinal_checkpoint, vx, args.trials, device, legs)
             trace = rows_trace or trace
             rows.append(row)
-            print(
-                json.dumps(row)
-                if args.json
-                else f"vx={vx:.2f} m/s  successes={row['successes']}/{row['trials']}  falls={row['falls']}",
-                flush=True,
+            print_row(
+                row, args.json, f"vx={vx:.2f} m/s  successes={row['successes']}/{row['trials']}  falls={row['falls']}"
             )
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
