@@ -21,6 +21,7 @@ import torch
 
 from hiercpg.cli import UsageError, fail, positive_int, print_row
 from hiercpg.experiments.common import (
+    course_env_cfg,
     descending_policy,
     experiment_parser,
     hierarchy_env,
