@@ -3,7 +3,7 @@
 set -uo pipefail
 export PYTHONUNBUFFERED=1
 run=$(ls -d logs/a1_spinal/*_gpu | tail -1)
-model=$(ls "$run"/model_*.pt | sort -t_ -k2 -n | tail -1)
+model=$(ls "$run"/model_*.pt | awk -F"model_" "{print \$NF\" \"\$0}" | sort -n | tail -1 | cut -d" " -f2)
 echo "evaluating $model"
 python -m hiercpg.eval --task a1_spinal --checkpoint "$model" --json 2>&1 | grep '^{' | tee "$OUT/eval.jsonl"
 python -m hiercpg.bench --task a1_spinal --json 2>&1 | grep '^{' | tee "$OUT/bench.jsonl"
