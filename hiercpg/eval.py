@@ -19,7 +19,7 @@ import json
 import torch
 
 from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int
-from hiercpg.envs.config import CommandCfg, EnvCfg, ObservationCfg
+from hiercpg.envs.config import CommandCfg, EnvCfg
 from hiercpg.rl.checkpoints import CheckpointError
 
 
@@ -32,9 +32,7 @@ def eval_env_cfg(base: EnvCfg, num_envs: int, vx: float, duration: float) -> Env
         commands=CommandCfg(
             vx_range=(vx, vx), vy_range=(0.0, 0.0), yaw_rate_range=(0.0, 0.0), resampling_time_s=duration + 1.0
         ),
-        observations=dataclasses.replace(base.observations, add_noise=False)
-        if isinstance(base.observations, ObservationCfg)
-        else base.observations,
+        observations=dataclasses.replace(base.observations, add_noise=False),
     )
 
 

@@ -44,7 +44,7 @@ def get_task(name: str) -> Task:
     """The task of that name; a ValueError that lists the known tasks otherwise."""
     _load_builtin_tasks()
     if name not in _TASKS:
-        raise ValueError(f"unknown task '{name}'; known tasks: {', '.join(sorted(_TASKS))}")
+        raise ValueError(f"unknown task '{name}'; known tasks: {', '.join(task_names())}")
     return _TASKS[name]
 
 

@@ -10,8 +10,9 @@ import torch
 
 from hiercpg.cli import ArgumentParser
 from hiercpg.cpg import LEG_NAMES
-from hiercpg.envs.config import CommandCfg, InitStateCfg
+from hiercpg.envs.config import InitStateCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
+from hiercpg.eval import eval_env_cfg
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import load_actor
 from hiercpg.terrain import CurriculumTerrainCfg
@@ -44,13 +45,7 @@ def hierarchy_env(
 ) -> DescendingEnv:
     """The descending env at a fixed forward command, without observation noise, longer episodes than the run."""
     cfg = dataclasses.replace(
-        cfg,
-        num_envs=num_envs,
-        episode_length_s=duration + 1.0,
-        commands=CommandCfg(
-            vx_range=(vx, vx), vy_range=(0.0, 0.0), yaw_rate_range=(0.0, 0.0), resampling_time_s=duration + 1.0
-        ),
-        observations=dataclasses.replace(cfg.observations, add_noise=False),
+        eval_env_cfg(cfg, num_envs, vx, duration),
         init_state=InitStateCfg(
             xy_range=0.2, roll_pitch_range=0.0, joint_pos_range=0.05, base_lin_vel_range=0.0, base_ang_vel_range=0.0
         ),

@@ -148,11 +148,6 @@ class Simulation:
     def _reset_launches(self) -> None:
         mjw.reset_data(self.model, self.data, reset=self._reset_mask)
 
-    def forward(self) -> None:
-        """Recompute derived quantities (poses, contacts, sensors) from qpos/qvel."""
-        with wp.ScopedDevice(self.wp_device):
-            mjw.forward(self.model, self.data)
-
     def overflow_worlds(self) -> torch.Tensor:
         """(N,) int bitmask of MJWarp overflow bits per world (cleared by reset)."""
         return self._overflow
