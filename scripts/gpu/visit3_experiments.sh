@@ -1,16 +1,18 @@
 #!/usr/bin/env bash
 # Next GPU visit, call 3 (same warm machine): export the newest descending checkpoint, run the three
-# experiments and the curriculum benchmark. Everything lands in $OUT (CSVs, PNGs, JSON lines, the actor).
+# experiments and the curriculum benchmark. Everything is packed into $OUT/results.tgz ($OUT takes 8 files).
 set -uo pipefail
 export PYTHONUNBUFFERED=1
+res=$(mktemp -d)
 run=$(ls -d logs/a1_descending/*_gpu* | tail -1)
 model=$(ls "$run"/model_*.pt | awk -F'model_' '{print $NF" "$0}' | sort -n | tail -1 | cut -d' ' -f2)
-python -m hiercpg.export --task a1_descending --checkpoint "$model" --out_dir "$OUT/exported" \
-  --actor_out "$OUT/a1_descending.pt" 2>&1 | grep export:
-exp() { timeout "$1" python -m hiercpg.experiments."$2" --checkpoint "$OUT/a1_descending.pt" --json --out "$OUT" \
+python -m hiercpg.export --task a1_descending --checkpoint "$model" --out_dir "$res/exported" \
+  --actor_out "$res/a1_descending.pt" 2>&1 | grep export:
+exp() { timeout "$1" python -m hiercpg.experiments."$2" --checkpoint "$res/a1_descending.pt" --json --out "$OUT" \
   2>&1 | grep '^{' > "$OUT/$2.jsonl"; }
 exp 120 flat_ablation
 exp 200 rough_course
 exp 200 delays
-timeout 60 python -m hiercpg.bench --task a1_descending --num_envs 4096 --json 2>&1 | grep '^{' > "$OUT/bench.jsonl"
-cat "$OUT"/*.jsonl | head -40
+timeout 60 python -m hiercpg.bench --task a1_descending --num_envs 4096 --json 2>&1 | grep '^{' > "$res/bench.jsonl"
+tar czf "$OUT/results.tgz" -C "$res" .
+cat "$res"/*.jsonl | head -40
