@@ -12,7 +12,7 @@ from pathlib import Path
 
 from hiercpg import LOGS_DIR, RESOURCES_DIR
 from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail
-from hiercpg.rl.checkpoints import CheckpointError, find_checkpoint
+from hiercpg.rl.checkpoints import CheckpointError, checkpoint_from_flags
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -40,10 +40,8 @@ def main(argv: list[str] | None = None) -> dict:
 
 def resolve_policy_path(task: str, load_run: str | None, checkpoint: str | None) -> Path:
     """A checkpoint file from the flags (a path, or run + model number, or the committed policy)."""
-    if checkpoint and not checkpoint.lstrip("-").isdigit():
-        return Path(checkpoint)
     if load_run or checkpoint:
-        return find_checkpoint(LOGS_DIR / task, load_run, int(checkpoint) if checkpoint else None)
+        return checkpoint_from_flags(LOGS_DIR / task, load_run, checkpoint)
     committed = RESOURCES_DIR / "policies" / f"{task}.pt"
     if not committed.is_file():
         raise UsageError(f"no --checkpoint given and no committed policy at {committed}")

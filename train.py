@@ -12,7 +12,7 @@ from pathlib import Path  # noqa: E402
 
 from hiercpg import LOGS_DIR  # noqa: E402
 from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail, positive_int  # noqa: E402
-from hiercpg.rl.checkpoints import CheckpointError, check_compatible, find_checkpoint, load_safe  # noqa: E402
+from hiercpg.rl.checkpoints import CheckpointError, check_compatible, checkpoint_from_flags, load_safe  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> Path | None:
@@ -64,7 +64,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         experiment_name=args.experiment_name or train_cfg.experiment_name,
     )
     log_root = Path(args.log_root) / train_cfg.experiment_name
-    resume_path = _resume_path(args, log_root) if args.resume else None
+    resume_path = checkpoint_from_flags(log_root, args.load_run, args.checkpoint) if args.resume else None
 
     torch.manual_seed(rank.seed)
     why = "no GPU found" if on_cpu and args.device is None else "requested" if args.device else "GPU found"
@@ -108,12 +108,6 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if env.recorder is not None:
         env.recorder.close()
     return run_dir
-
-
-def _resume_path(args: argparse.Namespace, log_root: Path) -> Path:
-    if args.checkpoint and not args.checkpoint.lstrip("-").isdigit():
-        return Path(args.checkpoint)
-    return find_checkpoint(log_root, args.load_run, int(args.checkpoint) if args.checkpoint else None)
 
 
 if __name__ == "__main__":

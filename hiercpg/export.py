@@ -146,6 +146,7 @@ def _metadata(task: str, env, num_spinal_obs: int, train_cfg) -> dict:
         "default_joint_pos": env.default_joint_pos.tolist(),
         "base_height": cfg.init_state.base_height,
         "contact_force_threshold": cfg.rewards.contact_force_threshold,
+        "terminations": dataclasses.asdict(cfg.terminations),
         "height_scan": dataclasses.asdict(cfg.height_scan) if cfg.height_scan is not None else None,
         "policy": dataclasses.asdict(train_cfg.policy),
     }

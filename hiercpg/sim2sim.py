@@ -196,7 +196,7 @@ def run_speed(
             )
             if step > 0 and step > round(warmup / dt):
                 progress += state.base_displacement_b[0, 0].item()
-            if state.trunk_contact[0] or state.base_euler[0, :2].abs().max() > 1.0 or state.base_pos_w[0, 2] < 0.15:
+            if fallen(state, metadata["terminations"]):
                 fell = True
                 break
             last_pos = state.base_pos_w.clone()
@@ -225,6 +225,13 @@ def run_speed(
     mean_vx = float(np.mean(velocities)) if velocities else math.nan
     abs_err = float(np.mean(np.abs(np.array(velocities) - vx))) if velocities else math.nan
     return {"vx": vx, "mean_vx": round(mean_vx, 4), "abs_err": round(abs_err, 4), "falls": falls, "num_envs": trials}
+
+
+def fallen(state, terminations: dict) -> bool:
+    """The task's fall rule (TerminationCfg) on flat ground, for the one robot of a RobotState."""
+    tilted = state.base_euler[0, :2].abs().max() > terminations["max_tilt"]
+    low = state.base_pos_w[0, 2] < terminations["min_base_height"]
+    return bool(tilted or low or (terminations["trunk_contact"] and state.trunk_contact[0]))
 
 
 def _terms(metadata: dict) -> list:

@@ -51,6 +51,7 @@ def test_spinal_export_matches_the_live_policy(spinal_export: tuple[Path, torch.
     assert torch.allclose(rebuilt(obs)[0], expected, atol=1e-5)
     assert metadata["num_obs"] == 64 and metadata["decimation"] == 10 and metadata["physics_dt"] == 0.001
     assert metadata["pd"] == {"kp": 100.0, "kd": 2.0, "torque_limit": 33.5}
+    assert metadata["terminations"] == {"trunk_contact": True, "max_tilt": 1.0, "min_base_height": 0.15}
     assert metadata["joint_names"][:3] == ["FR_hip_joint", "FR_thigh_joint", "FR_calf_joint"]
     assert [t["name"] for t in metadata["observation"]][:2] == ["cpg_r", "cpg_r_dot"]
     assert json.loads((folder / "metadata.json").read_text())["format"] == "hiercpg-controller-1"

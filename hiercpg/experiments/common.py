@@ -14,7 +14,7 @@ from hiercpg.envs.config import InitStateCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
 from hiercpg.eval import eval_env_cfg
 from hiercpg.rl.config import TrainCfg
-from hiercpg.rl.policy import load_actor
+from hiercpg.rl.policy import act, load_actor
 from hiercpg.terrain import CurriculumTerrainCfg
 
 
@@ -33,6 +33,28 @@ def course_env_cfg(columns: np.ndarray) -> DescendingEnvCfg:
     """The descending env on one fixed course (no curriculum) for every env."""
     terrain = CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)
     return dataclasses.replace(DescendingEnvCfg(), terrain=terrain)
+
+
+def walk_course(
+    env: DescendingEnv, policy, duration: float, course_end: float, after_step=None
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Run the policy until every robot reached the course end or fell (or duration ran out).
+
+    Returns (reached, fell) per env; a robot counts once, by what happened first. after_step(step, reached,
+    fell) is called after every step (traces, frequency logs).
+    """
+    fell = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
+    reached = torch.zeros_like(fell)
+    obs = env.get_observations()
+    for step in range(round(duration / env.dt)):
+        obs, _, dones, extras = env.step(act(policy, obs))
+        fell |= dones & ~extras["time_outs"] & ~reached
+        reached |= (env.state.base_pos_w[:, 0] > course_end - 0.3) & ~fell
+        if after_step is not None:
+            after_step(step, reached, fell)
+        if bool((fell | reached).all()):
+            break
+    return reached, fell
 
 
 def outcome(reached: torch.Tensor, fell: torch.Tensor) -> torch.Tensor:

@@ -26,10 +26,10 @@ from hiercpg.experiments.common import (
     experiment_parser,
     hierarchy_env,
     outcome,
+    walk_course,
     write_csv,
 )
 from hiercpg.rl.checkpoints import CheckpointError
-from hiercpg.rl.policy import act
 from hiercpg.terrain.courses import CourseCfg, course_from_segments
 
 START = [{"type": "flat", "length": 2.0}]
@@ -92,17 +92,10 @@ def run_terrain(
     to_spinal = torch.tensor([p == "spinal" for p, _, _ in grid], device=device).repeat_interleave(trials)
     env.set_delays(steps, columns_mask, to_spinal, ~to_spinal & (steps > 0))
     policy = descending_policy(env, checkpoint, device)
-    fell = torch.zeros(num_envs, dtype=torch.bool, device=device)
-    reached = torch.zeros_like(fell)
-    frequency = []
-    obs = env.get_observations()
-    for _ in range(round(duration / env.dt)):
-        obs, _, dones, extras = env.step(act(policy, obs))
-        fell |= dones & ~extras["time_outs"] & ~reached
-        reached |= (env.state.base_pos_w[:, 0] > course_end - 0.3) & ~fell
-        frequency.append(env.cpg.nu[:trials].mean())
-        if bool((fell | reached).all()):
-            break
+    frequency = []  # the undelayed robots' CPG frequency, for the gait period
+    reached, fell = walk_course(
+        env, policy, duration, course_end, lambda step, reached, fell: frequency.append(env.cpg.nu[:trials].mean())
+    )
     success = outcome(reached, fell).view(len(grid), trials).float().mean(dim=1)
     period = 2.0 * math.pi / torch.stack(frequency).mean().clamp(min=1e-6).item()
     rows = [

@@ -28,10 +28,10 @@ from hiercpg.experiments.common import (
     experiment_parser,
     hierarchy_env,
     outcome,
+    walk_course,
     write_csv,
 )
 from hiercpg.rl.checkpoints import CheckpointError
-from hiercpg.rl.policy import act
 from hiercpg.terrain.courses import CourseCfg, course_from_segments
 
 DEFAULT_COURSE = RESOURCES_DIR / "courses" / "paper_course.json"
@@ -67,17 +67,12 @@ def run_speed(
     env = hierarchy_env(cfg, trials, vx, duration, device, spinal)
     policy = descending_policy(env, checkpoint, device)
     trace = FootTrace(env, 0, trace_legs) if trace_legs else None
-    fell = torch.zeros(trials, dtype=torch.bool, device=device)
-    reached = torch.zeros_like(fell)
-    obs = env.get_observations()
-    for step in range(round(duration / env.dt)):
-        obs, _, dones, extras = env.step(act(policy, obs))
-        fell |= dones & ~extras["time_outs"] & ~reached
-        reached |= (env.state.base_pos_w[:, 0] > course_end - 0.3) & ~fell
+
+    def record(step: int, reached: torch.Tensor, fell: torch.Tensor) -> None:
         if trace is not None and not (fell[0] or reached[0]):
             trace.record((step + 1) * env.dt)
-        if bool((fell | reached).all()):
-            break
+
+    reached, fell = walk_course(env, policy, duration, course_end, record)
     success = outcome(reached, fell)
     row = {"vx": vx, "trials": trials, "successes": int(success.sum()), "falls": int(fell.sum())}
     return row, trace.rows if trace is not None else []

@@ -67,6 +67,13 @@ def check_compatible(data: dict, path: str | Path, task: str, num_obs: int, num_
         )
 
 
+def checkpoint_from_flags(log_root: Path, load_run: str | None, checkpoint: str | None) -> Path:
+    """legged_gym's --load_run/--checkpoint: a checkpoint path as is, else a model number in a run folder."""
+    if checkpoint and not checkpoint.lstrip("-").isdigit():
+        return Path(checkpoint)
+    return find_checkpoint(log_root, load_run, int(checkpoint) if checkpoint else None)
+
+
 _MODEL_RE = re.compile(r"^model_(\d+)\.pt$")
 
 
