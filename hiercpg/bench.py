@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import gc
 import json
 import os
 import subprocess
@@ -155,6 +156,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--cold_start", action="store_true", help="also time a cold start of train.py")
     parser.add_argument("--json", action="store_true", help="one JSON object per row")
     parser.add_argument("--spinal_checkpoint", help="a1_descending: the frozen spinal actor")
+    parser.add_argument(
+        "--capture_env_step",
+        choices=["off", "on", "both"],
+        default="both",
+        help="replay the env's torch work as CUDA graphs (SimulationCfg.capture_env_step); both = one row each",
+    )
     args = parser.parse_args(argv)
     from hiercpg.registry import get_task
     from hiercpg.sim import resolve_device
@@ -168,20 +175,28 @@ def main(argv: list[str] | None = None) -> list[dict]:
     sizes = args.num_envs or ([4096, 16384] if on_gpu else [16])
     steps = args.steps or (200 if on_gpu else 20)
     card = torch.cuda.get_device_name(device) if on_gpu else "cpu"
+    captures = {"off": [False], "on": [True], "both": [False, True]}[args.capture_env_step] if on_gpu else [False]
     rows = []
     for num_envs in sizes:
-        env_cfg = dataclasses.replace(task.make_env_cfg(), num_envs=num_envs)
-        if args.spinal_checkpoint:
-            env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
-        env = task.env_class(env_cfg, device)
-        raw = bench_raw(env, steps)
-        env_row = bench_env(env, steps)
-        env_row["ratio_to_raw"] = round(env_row["policy_steps_per_s"] / raw["policy_steps_per_s"], 3)
-        train_row = bench_train(env, task.make_train_cfg(), task.name, args.train_iterations)
-        for row in (raw, env_row, train_row):
-            rows.append({"task": task.name, "device": card, **row})
-            _emit(rows[-1], args.json)
-        del env
+        raw = None
+        for capture in captures:
+            env_cfg = dataclasses.replace(task.make_env_cfg(), num_envs=num_envs)
+            env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, capture_env_step=capture))
+            if args.spinal_checkpoint:
+                env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
+            env = task.env_class(env_cfg, device)
+            if raw is None:  # the same engine baseline for both env variants
+                raw = bench_raw(env, steps)
+                rows.append({"task": task.name, "device": card, **raw})
+                _emit(rows[-1], args.json)
+            env_row = bench_env(env, steps)
+            env_row["ratio_to_raw"] = round(env_row["policy_steps_per_s"] / raw["policy_steps_per_s"], 3)
+            train_row = bench_train(env, task.make_train_cfg(), task.name, args.train_iterations)
+            for row in (env_row, train_row):
+                rows.append({"task": task.name, "device": card, **row, "captured_env_step": capture})
+                _emit(rows[-1], args.json)
+            del env
+            gc.collect()  # the env's graphs and warp arrays, before the next env takes the memory
     if args.cold_start:
         rows.append({"task": task.name, "device": card, **bench_cold_start(task.name, sizes[0], device)})
         _emit(rows[-1], args.json)

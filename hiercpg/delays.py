@@ -33,17 +33,21 @@ SENSOR_GROUPS = ("imu", "joints", "vision", "contacts")
 
 
 class DelayBuffer:
-    """(history, N, width) ring buffer; push() once per policy step, then read(k) for a k-step delay."""
+    """(history, N, width) ring buffer; push() once per policy step, then read(k) for a k-step delay.
+
+    The write position lives on the device, so pushes and reads can be captured in a CUDA graph.
+    """
 
     def __init__(self, num_envs: int, width: int, max_delay: int, device: str) -> None:
         self.max_delay = max_delay
         self.history = torch.zeros(max_delay + 1, num_envs, width, device=device)
-        self.head = 0
+        self.head = torch.zeros(1, dtype=torch.long, device=device)
+        self._env_index = torch.arange(num_envs, device=device)
 
     def push(self, values: torch.Tensor, reset: torch.Tensor | None = None) -> None:
         """Store this step's values (N, width); envs in `reset` (N,) get their whole history set to them."""
-        self.head = (self.head + 1) % self.history.shape[0]
-        self.history[self.head] = values
+        self.head.add_(1).remainder_(self.history.shape[0])
+        self.history.index_copy_(0, self.head, values.unsqueeze(0))
         if reset is not None:
             self.history[:] = torch.where(reset.view(1, -1, 1), values.unsqueeze(0), self.history)
 
@@ -52,6 +56,6 @@ class DelayBuffer:
         if isinstance(delay, int):
             if not 0 <= delay <= self.max_delay:
                 raise ValueError(f"delay {delay} is outside 0..{self.max_delay}")
-            return self.history[(self.head - delay) % self.history.shape[0]]
+            return self.history.index_select(0, (self.head - delay) % self.history.shape[0]).squeeze(0)
         rows = (self.head - delay.clamp(0, self.max_delay)) % self.history.shape[0]
-        return self.history[rows, torch.arange(self.history.shape[1], device=rows.device)]
+        return self.history[rows, self._env_index]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import NamedTuple
 
 import mujoco
 import torch
@@ -23,7 +24,7 @@ from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import RobotState, make_robot_state
 from hiercpg.math import quat_from_euler, quat_to_euler, yaw_rotate
-from hiercpg.sim import Simulation
+from hiercpg.sim import Simulation, TorchGraph
 from hiercpg.terrain import Terrain
 
 
@@ -38,6 +39,19 @@ def build_model(cfg: EnvCfg, terrain: Terrain) -> mujoco.MjModel:
 BUFFER_OVERFLOW_BITS = 511
 """MJWarp overflow bits that mean dropped contacts or constraints (NEFC .. EPA_HORIZON); the ITERATIONS
 and LS_ITERATIONS bits only say that the solver used its whole iteration budget."""
+
+
+class StepOutputs(NamedTuple):
+    """What the post-physics block hands on (static tensors when it is replayed as a graph)."""
+
+    rewards: torch.Tensor
+    dones: torch.Tensor
+    time_outs: torch.Tensor
+    log_names: tuple[str, ...]
+    log_values: torch.Tensor
+    """(len(log_names),) episode, curriculum and simulation statistics of this step."""
+    host_scalars: torch.Tensor
+    """(2,): episodes finished, OR of the overflow bits; the one tensor the step reads back."""
 
 
 class LeggedEnv(VecEnv):
@@ -91,12 +105,19 @@ class LeggedEnv(VecEnv):
         self.sim.set_substeps(
             lambda: self.cpg.substep(self.sim.data.qpos, self.sim.data.qvel, self.sim.data.ctrl), cfg.decimation
         )
+        capture = self.sim.wp_device.is_cuda and cfg.sim.capture_env_step
+        self._pre_physics_graph = TorchGraph(self._pre_physics, capture)
+        self._post_physics_graph = TorchGraph(self._post_physics, capture)
+        self._post_reset_graph = TorchGraph(self._post_reset, capture)
+        self._actions = torch.zeros(n, self.num_actions, device=device)
+        self._restart_history = torch.ones(n, dtype=torch.bool, device=device)
         self._reset_masked(torch.ones(n, dtype=torch.bool, device=device), update_curriculum=False)
         self.state = self._refresh_state()
         self.obs_layout = ObservationLayout(cfg.observations.terms, self.state)
         self.num_obs = self.obs_layout.size
         self._setup_delay()
-        self._obs = self._compute_observations()
+        self._obs = self._compute_observations(torch.ones(n, dtype=torch.bool, device=device))
+        """Persistent observation buffers, updated in place every step (the spinal actor reads them)."""
 
     # ----------------------------------------------------------------------------------------- setup
     def _make_terrain(self) -> Terrain:
@@ -127,23 +148,47 @@ class LeggedEnv(VecEnv):
 
     # ------------------------------------------------------------------------------------ VecEnv API
     def get_observations(self) -> TensorDict:
-        """Current observation groups: 'policy' (noisy) and 'critic' (noise-free)."""
-        return self._obs
+        """Current observation groups: 'policy' (noisy) and 'critic' (noise-free); a copy the caller may keep."""
+        return self._obs.clone()
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         """Advance one policy step (decimation physics steps).
 
         Everything up to the episode log is issued without a host sync, so the CPU queues the
-        post-physics work while the GPU still runs the captured physics graph.
+        post-physics work while the GPU still runs the captured physics graph. The torch work before
+        and after the physics runs as three blocks, each replayed as one CUDA graph when
+        cfg.sim.capture_env_step is on; the physics and the resets are MuJoCo Warp's own graphs.
         """
-        self._apply_actions((actions * self.cfg.action_scale).clamp(-1.0, 1.0))
+        self._actions.copy_(actions)
+        self._pre_physics_graph()
+        self.sim.step()
+        self.state, out = self._post_physics_graph()
+        self._step_out = out  # what _post_reset reads (the same tensors at every replay)
+        self.sim.reset(out.dones)
+        self.state = self._post_reset_graph()
+        self.total_steps += 1
+
+        # The step's only host sync, after all work is queued: episodes that ended, overflow bits seen.
+        count, overflow_bits = out.host_scalars.long().tolist()
+        values = out.log_values.clone()  # graph outputs are rewritten next step; the runner keeps these
+        log = {name: values[i] for i, name in enumerate(out.log_names) if count > 0 or not name.startswith("Episode")}
+        if overflow_bits:
+            self._warn_overflow(overflow_bits)
+        self.extras = {"time_outs": out.time_outs.clone(), "log": log}
+        if self.recorder is not None:
+            self.recorder.after_step(self)
+        return self._obs.clone(), out.rewards.clone(), out.dones.clone(), self.extras
+
+    def _pre_physics(self) -> None:
+        """Actions into the CPG, box pool under the robots."""
+        self._apply_actions((self._actions * self.cfg.action_scale).clamp(-1.0, 1.0))
         self.cpg.begin_policy_step()
         self.terrain.place_boxes(self.sim.qpos[:, 0:3])
-        self.sim.step()
-        self.total_steps += 1
+
+    def _post_physics(self) -> tuple[RobotState, StepOutputs]:
+        """State, terminations, rewards and episode statistics; curriculum and courses of the envs done."""
         self.episode_length_buf += 1
         self.state = self._refresh_state()
-
         nonfinite, overflow = self._invalid_worlds()
         overflow_bits = self._overflow_bits()  # before the resets clear them
         invalid = nonfinite | overflow
@@ -151,30 +196,32 @@ class LeggedEnv(VecEnv):
         time_outs = self.episode_length_buf >= self.max_episode_length
         dones = terminated | time_outs
         rewards = torch.where(invalid, 0.0, self._compute_rewards())
-        finished = self._finished_episode_stats(dones, time_outs)
-
-        self._reset_masked(dones)
-        self._just_reset = dones
-        self.state = self._refresh_state()
-        self._resample_commands_due()
-        self.last_base_pos_w[:] = self.state.base_pos_w
-        self._obs = self._compute_observations()
-
+        finished_count, finished = self._finished_episode_stats(dones, time_outs)
+        self._reset_terrain(dones)
         log = {
             "Sim/nonfinite_worlds_per_step": nonfinite.sum().float(),
             "Sim/overflow_worlds_per_step": overflow.sum().float(),
             **self.terrain.log(),
+            **finished,
         }
-        # The step's only host sync, after all work is queued: episodes that ended, overflow bits seen.
-        count, overflow_bits = torch.stack([finished.pop("count"), overflow_bits]).long().tolist()
-        if count > 0:
-            log.update(finished)
-        if overflow_bits:
-            self._warn_overflow(overflow_bits)
-        self.extras = {"time_outs": time_outs, "log": log}
-        if self.recorder is not None:
-            self.recorder.after_step(self)
-        return self._obs, rewards, dones, self.extras
+        return self.state, StepOutputs(
+            rewards,
+            dones,
+            time_outs,
+            tuple(log),
+            torch.stack(list(log.values())),
+            torch.stack([finished_count, overflow_bits]),
+        )
+
+    def _post_reset(self) -> RobotState:
+        """Finish the resets of the envs done (after MuJoCo Warp's), then the next observation."""
+        dones = self._step_out.dones
+        self._reset_state(dones)
+        self.state = self._refresh_state()
+        self._resample_commands_due()
+        self.last_base_pos_w[:] = self.state.base_pos_w
+        self._obs.update_(self._compute_observations(dones))
+        return self.state
 
     # ---------------------------------------------------------------------------------- step pieces
     def _apply_actions(self, actions: torch.Tensor) -> None:
@@ -248,15 +295,15 @@ class LeggedEnv(VecEnv):
             total = total.clamp(min=0.0)
         return total
 
-    def _compute_observations(self) -> TensorDict:
+    def _compute_observations(self, just_reset: torch.Tensor) -> TensorDict:
+        """Observation groups of self.state; just_reset (N,) restarts those envs' delay histories."""
         clean = self.obs_layout.compute(self.state)
         noisy = clean
         if self.cfg.observations.add_noise:
             noisy = clean + (2.0 * torch.rand_like(clean) - 1.0) * self.obs_layout.noise_vec
         clip = self.cfg.observations.clip
-        return self._observation_groups(
-            noisy.clamp(-clip, clip), self._delayed(noisy).clamp(-clip, clip), clean.clamp(-clip, clip)
-        )
+        delayed = self._delayed(noisy, just_reset)
+        return self._observation_groups(noisy.clamp(-clip, clip), delayed.clamp(-clip, clip), clean.clamp(-clip, clip))
 
     def _observation_groups(self, noisy: torch.Tensor, delayed: torch.Tensor, clean: torch.Tensor) -> TensorDict:
         """'policy' (the spinal policy's input here; delayed where the delay applies to it), 'critic' (clean)."""
@@ -295,13 +342,16 @@ class LeggedEnv(VecEnv):
         self._delay_steps = steps.to(self.device).long()
         self._delay_mask = columns.to(self.device) & (self._delay_steps > 0).unsqueeze(1)
         self._delay_spinal, self._delay_descending = spinal.to(self.device), descending.to(self.device)
-        self._just_reset = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        self._restart_history.fill_(True)
+        for graph in (self._pre_physics_graph, self._post_physics_graph, self._post_reset_graph):
+            graph.invalidate()  # the captured work read the tensors replaced here
 
-    def _delayed(self, obs: torch.Tensor) -> torch.Tensor:
+    def _delayed(self, obs: torch.Tensor, just_reset: torch.Tensor) -> torch.Tensor:
         """obs with each env's delayed columns taken from its delay's policy steps ago."""
         if self._delay_buffer is None:
             return obs
-        self._delay_buffer.push(obs, reset=self._just_reset)
+        self._delay_buffer.push(obs, reset=just_reset | self._restart_history)
+        self._restart_history.fill_(False)
         return torch.where(self._delay_mask, self._delay_buffer.read(self._delay_steps), obs)
 
     # ---------------------------------------------------------------------------------------- resets
@@ -312,17 +362,22 @@ class LeggedEnv(VecEnv):
         self._reset_masked(mask)
 
     def _reset_masked(self, mask: torch.Tensor, update_curriculum: bool = True) -> None:
-        """Reset the envs where mask (N,) is True; fixed-shape ops only (no host sync).
+        """Reset the envs where mask (N,) is True; fixed-shape ops only (no host sync)."""
+        self._reset_terrain(mask, update_curriculum)
+        self.sim.reset(mask)
+        self._reset_state(mask)
 
-        The terrain curriculum first promotes or demotes the finishing envs by the distance they walked.
-        """
+    def _reset_terrain(self, mask: torch.Tensor, update_curriculum: bool = True) -> None:
+        """The terrain curriculum promotes or demotes the finishing envs by the distance they walked."""
+        walked = torch.linalg.vector_norm(self.sim.qpos[:, 0:2] - self.episode_start_xy, dim=1)
+        commanded = torch.linalg.vector_norm(self.commands[:, :2], dim=1) * self.cfg.episode_length_s
+        self.terrain.reset(mask, walked, commanded, update_curriculum)
+
+    def _reset_state(self, mask: torch.Tensor) -> None:
+        """After MuJoCo Warp's reset: a randomised nominal stance on the env's course, fresh commands."""
         cfg = self.cfg.init_state
         n = self.num_envs
         sim = self.sim
-        walked = torch.linalg.vector_norm(sim.qpos[:, 0:2] - self.episode_start_xy, dim=1)
-        commanded = torch.linalg.vector_norm(self.commands[:, :2], dim=1) * self.cfg.episode_length_s
-        self.terrain.reset(mask, walked, commanded, update_curriculum)
-        sim.reset(mask)
 
         def noise(*shape: int) -> torch.Tensor:
             return 2.0 * torch.rand(n, *shape, device=self.device) - 1.0
@@ -355,16 +410,18 @@ class LeggedEnv(VecEnv):
         due = (self.episode_length_buf % self._resample_interval == 0) & (self.episode_length_buf > 0)
         self.commands[:] = torch.where(due.unsqueeze(1), self._sample_commands(), self.commands)
 
-    def _finished_episode_stats(self, dones: torch.Tensor, time_outs: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Means over the episodes ending now (as device tensors) and their count; zeroes their reward sums."""
+    def _finished_episode_stats(
+        self, dones: torch.Tensor, time_outs: torch.Tensor
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Count of the episodes ending now and their means (device tensors); zeroes their reward sums."""
         done = dones.float()
         count = done.sum()
         denominator = count.clamp(min=1.0)
-        stats = {"count": count}
+        stats = {}
         for name, sums in self.episode_sums.items():
             stats[f"Episode_Reward/{name}"] = (sums * done).sum() / denominator / self.cfg.episode_length_s
             sums.mul_(1.0 - done)
         timed_out = (time_outs.float() * done).sum() / denominator
         stats["Episode_Termination/time_out"] = timed_out
         stats["Episode_Termination/fall"] = 1.0 - timed_out
-        return stats
+        return count, stats

@@ -2,5 +2,6 @@
 
 from hiercpg.sim.device import resolve_device
 from hiercpg.sim.simulation import Simulation, SimulationCfg
+from hiercpg.sim.torch_graph import TorchGraph
 
-__all__ = ["Simulation", "SimulationCfg", "resolve_device"]
+__all__ = ["Simulation", "SimulationCfg", "TorchGraph", "resolve_device"]

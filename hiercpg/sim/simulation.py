@@ -38,6 +38,8 @@ class SimulationCfg:
     """Constraint rows per world (hard cap)."""
     use_graph: bool = True
     """Capture the decimation loop into one graph (CUDA with a mempool, or warp's CPU device)."""
+    capture_env_step: bool = False
+    """Also replay the env's torch work around the physics as CUDA graphs (hiercpg.sim.TorchGraph; CUDA only)."""
 
 
 class Simulation:

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Next GPU visit, call 3 (same warm machine): export the newest descending checkpoint, run the three
-# experiments and the curriculum benchmark. Everything is packed into $OUT/results.tgz ($OUT takes 8 files).
+# experiments. Everything is packed into $OUT/results.tgz ($OUT takes 8 files).
 set -uo pipefail
 export PYTHONUNBUFFERED=1
 res=$(mktemp -d)
@@ -12,7 +12,6 @@ exp() { timeout "$1" python -m hiercpg.experiments."$2" --checkpoint "$res/a1_de
   2>&1 | grep '^{' > "$res/$2.jsonl"; }
 exp 120 flat_ablation
 exp 200 rough_course
-exp 200 delays
-timeout 60 python -m hiercpg.bench --task a1_descending --num_envs 4096 --json 2>&1 | grep '^{' > "$res/bench.jsonl"
+exp 230 delays
 tar czf "$OUT/results.tgz" -C "$res" .
 cat "$res"/*.jsonl | head -40

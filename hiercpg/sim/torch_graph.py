@@ -1,0 +1,61 @@
+"""Replay a block of torch work as one CUDA graph instead of hundreds of small kernel launches.
+
+The env's work around the physics graph is a few hundred tiny torch ops per policy step; issuing them
+one by one costs more CPU time than the GPU needs to run them. A `TorchGraph` runs its function eagerly
+on the first call (that call is the warm-up and does the real work), captures it on the second and
+replays it from then on.
+
+What the function may do: torch ops (and plain warp launches) on the current stream, no host sync, no
+warp graph launch. What it reads must live in tensors that are updated in place; the tensors it returns
+are the graph's static outputs, rewritten by every replay, so callers copy what they keep across calls.
+"""
+
+from __future__ import annotations
+
+import gc
+from collections.abc import Callable
+from typing import Any
+
+import torch
+
+
+class TorchGraph:
+    """`fn()` run eagerly once, then captured into a CUDA graph and replayed (eager throughout on a CPU)."""
+
+    def __init__(self, fn: Callable[[], Any], enabled: bool) -> None:
+        self.fn = fn
+        self.name = getattr(fn, "__name__", "a step block")
+        self.enabled = enabled
+        self._warm = False
+        self._graph: torch.cuda.CUDAGraph | None = None
+        self._outputs: Any = None
+
+    @property
+    def captured(self) -> bool:
+        return self._graph is not None
+
+    def invalidate(self) -> None:
+        """Capture again at the next call (after the tensors the function reads were replaced)."""
+        self._graph, self._outputs = None, None
+
+    def __call__(self) -> Any:
+        if self._graph is not None:
+            self._graph.replay()
+            return self._outputs
+        if not self.enabled or not self._warm:
+            self._warm = True
+            return self.fn()
+        graph = torch.cuda.CUDAGraph()
+        gc.disable()  # a finalizer freeing tensors during capture would corrupt the graph's pool
+        try:
+            with torch.cuda.graph(graph, stream=torch.cuda.current_stream()):
+                outputs = self.fn()
+        except RuntimeError as error:  # e.g. an op that syncs with the host: stay eager, still correct
+            print(f"hiercpg: warning: CUDA graph capture of {self.name} failed, running it eagerly ({error})")
+            self.enabled = False
+            return self.fn()  # the failed capture executed nothing, so do the work now
+        finally:
+            gc.enable()
+        self._graph, self._outputs = graph, outputs
+        graph.replay()  # the capture only recorded the work; this call still has to do it
+        return outputs

@@ -1,0 +1,79 @@
+"""TorchGraph: eager on the CPU; on CUDA a replayed env step does what the eager step does.
+
+The CUDA tests run on the GPU machine (`python -m pytest tests/test_torch_graph.py`); CI has no GPU.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import torch
+
+from hiercpg.envs.config import CommandCfg, ObservationCfg
+from hiercpg.sim import SimulationCfg, TorchGraph
+from tests.conftest import small_cfg
+
+cuda = pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+
+
+def test_disabled_graph_runs_the_function_every_call() -> None:
+    calls = []
+    graph = TorchGraph(lambda: calls.append(1) or len(calls), enabled=False)
+    assert [graph() for _ in range(3)] == [1, 2, 3]
+    assert not graph.captured
+
+
+@cuda
+def test_replay_repeats_the_in_place_work_and_rewrites_its_outputs() -> None:
+    torch.cuda.set_stream(torch.cuda.Stream())  # capture needs a stream other than the legacy default
+    counter = torch.zeros(3, device="cuda")
+
+    def work() -> torch.Tensor:
+        counter.add_(1.0)
+        return counter * 2.0
+
+    graph = TorchGraph(work, enabled=True)
+    outputs = [graph() for _ in range(4)]
+    assert graph.captured
+    assert counter.tolist() == [4.0, 4.0, 4.0]
+    assert outputs[-1].tolist() == [8.0, 8.0, 8.0]
+    assert outputs[1] is outputs[3]  # the static output of the captured graph
+
+
+def _deterministic_env(capture: bool):
+    from hiercpg.envs.legged_env import LeggedEnv
+
+    cfg = small_cfg(
+        32,
+        observations=ObservationCfg(add_noise=False),
+        commands=CommandCfg(vx_range=(1.0, 1.0)),
+        sim=dataclasses.replace(SimulationCfg(), capture_env_step=capture),
+    )
+    return LeggedEnv(cfg, "cuda")
+
+
+@cuda
+def test_captured_env_step_matches_the_eager_step() -> None:
+    eager, captured = _deterministic_env(False), _deterministic_env(True)
+    generator = torch.Generator(device="cuda").manual_seed(0)
+    for _ in range(30):
+        actions = torch.rand(32, 8, device="cuda", generator=generator) * 2.0 - 1.0
+        (obs_e, rew_e, done_e, _), (obs_c, rew_c, done_c, _) = eager.step(actions), captured.step(actions)
+        torch.testing.assert_close(obs_c["critic"], obs_e["critic"], atol=1e-3, rtol=1e-3)
+        torch.testing.assert_close(rew_c, rew_e, atol=1e-4, rtol=1e-3)
+        assert torch.equal(done_c, done_e)
+    assert captured._post_reset_graph.captured and not eager._post_reset_graph.captured
+
+    # Tip the first 8 robots over in both: the replayed step must terminate and reset them like the eager one.
+    for env in (eager, captured):
+        env.sim.qpos[:8, 3:7] = torch.tensor([0.0, 1.0, 0.0, 0.0], device="cuda")
+    zeros = torch.zeros(32, 8, device="cuda")
+    (obs_e, _, done_e, _), (obs_c, _, done_c, _) = eager.step(zeros), captured.step(zeros)
+    assert done_c[:8].all() and torch.equal(done_c, done_e)
+    assert (captured.episode_length_buf[:8] == 0).all()
+    torch.testing.assert_close(obs_c["critic"], obs_e["critic"], atol=1e-3, rtol=1e-3)
+    # The returned observation is the one of the state after the reset, not a stale buffer.
+    clip = captured.cfg.observations.clip
+    fresh = captured.obs_layout.compute(captured.state).clamp(-clip, clip)
+    torch.testing.assert_close(obs_c["critic"], fresh)
