@@ -137,7 +137,8 @@ def test_rough_course_command_writes_its_table_trace_and_figure(
     )
     assert result.returncode == 0, result.stderr[-2000:]
     row = json.loads(result.stdout.strip().splitlines()[-1])
-    assert set(row) == {"vx", "trials", "successes", "falls"} and row["trials"] == 2
+    assert set(row) == {"vx", "trials", "successes", "falls", "mean_furthest_x", "most_failed_in"}
+    assert row["trials"] == 2
     assert row["successes"] + row["falls"] <= 2
     assert {p.name for p in (tmp_path / "out").iterdir()} == {
         "rough_course.csv",
@@ -205,3 +206,10 @@ def test_delay_command_runs_every_condition_in_one_batch(random_policies: tuple[
     assert (tmp_path / "out" / "delays.png").is_file()
     bad = run_module("hiercpg.experiments.delays", "--checkpoint", str(desc), "--delays_ms", "15")
     assert bad.returncode == 2 and "multiples of the 10 ms" in bad.stderr
+
+
+def test_segment_at_names_the_segment_that_holds_x() -> None:
+    from hiercpg.experiments.rough_course import segment_at
+
+    spans = [("flat", 0.0, 2.0), ("stairs_up", 2.0, 3.55), ("gap", 3.55, 3.8)]
+    assert [segment_at(spans, x) for x in (-0.5, 0.0, 2.0, 3.6, 9.0)] == ["start", "flat", "stairs_up", "gap", "end"]

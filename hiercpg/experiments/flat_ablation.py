@@ -5,8 +5,9 @@
 
 Off means zero offsets (x_off = z_off = 0), i.e. the spinal policy alone drives the CPG. Per speed it
 prints the mean forward velocity with the descending policy on (2-5 s) and off (6-10 s, after 1 s to
-settle) and their difference; writes flat_ablation.csv, flat_ablation_trace.csv (velocities for every
-speed; front-right foot x, z of robot 0 at the speed nearest 1.0 m/s) and flat_ablation.png.
+settle) and their difference, and the falls before, while and after the policy is off; writes
+flat_ablation.csv, flat_ablation_trace.csv (velocities for every speed; front-right foot x, z of robot 0
+at the speed nearest 1.0 m/s) and flat_ablation.png.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ def run_speed(
     trace = FootTrace(env, 0, ("FR",))
     velocity = []
     fell = torch.zeros(num_envs, dtype=torch.bool, device=device)
+    fall_time = torch.full((num_envs,), float("nan"), device=device)  # when each robot first fell
     obs = env.get_observations()
     for step in range(round(DURATION / env.dt)):
         t = step * env.dt
@@ -44,6 +46,7 @@ def run_speed(
         if OFF <= t < ON_AGAIN:
             actions = torch.zeros_like(actions)  # descending switched off: zero offsets
         obs, _, dones, extras = env.step(actions)
+        fall_time = torch.where(dones & ~extras["time_outs"] & ~fell, t + env.dt, fall_time)
         fell |= dones & ~extras["time_outs"]
         velocity.append(env.state.base_lin_vel_b[:, 0].clone())
         if trace_foot:
@@ -63,6 +66,9 @@ def run_speed(
         "mean_vx_off": round(off, 4),
         "change": round(off - on, 4),
         "falls": int(fell.sum()),
+        "falls_before_off": int((fall_time < OFF).sum()),
+        "falls_while_off": int(((fall_time >= OFF) & (fall_time < ON_AGAIN)).sum()),
+        "falls_after_on": int((fall_time >= ON_AGAIN).sum()),
         "num_envs": num_envs,
     }
     mean = v[:, standing].mean(dim=1)
@@ -119,7 +125,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 row,
                 args.json,
                 f"vx={vx:.2f}  on={row['mean_vx_on']:.3f}  off={row['mean_vx_off']:.3f}  "
-                f"change={row['change']:+.3f} m/s  falls={row['falls']}/{row['num_envs']}",
+                f"change={row['change']:+.3f} m/s  falls={row['falls']}/{row['num_envs']} (before/while/after off: "
+                f"{row['falls_before_off']}/{row['falls_while_off']}/{row['falls_after_on']})",
             )
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))

@@ -59,23 +59,46 @@ def run_speed(
     vx: float,
     trials: int,
     device: str,
+    spans: list[tuple[str, float, float]],
     trace_legs: tuple[str, ...] = (),
 ) -> tuple[dict, list[dict]]:
-    """Trials at one speed; returns the row and (if trace_legs) trial 0's foot trace."""
+    """Trials at one speed; returns the row and (if trace_legs) trial 0's foot trace.
+
+    The row also says how far the trunk got (mean over trials) and in which segment most failed trials
+    stopped (the one holding their furthest x)."""
     course_end = cfg.terrain.course_end
     duration = (course_end - cfg.terrain.courses.column_length) / vx * 1.5 + 4.0
     env = hierarchy_env(cfg, trials, vx, duration, device, spinal)
     policy = descending_policy(env, checkpoint, device)
     trace = FootTrace(env, 0, trace_legs) if trace_legs else None
+    furthest = env.state.base_pos_w[:, 0].clone()
 
     def record(step: int, reached: torch.Tensor, fell: torch.Tensor) -> None:
+        # A robot that fell was reset to the start in the same step: keep its furthest x from before.
+        furthest.copy_(torch.where(fell | reached, furthest, torch.maximum(furthest, env.state.base_pos_w[:, 0])))
         if trace is not None and not (fell[0] or reached[0]):
             trace.record((step + 1) * env.dt)
 
     reached, fell = walk_course(env, policy, duration, course_end, record)
     success = outcome(reached, fell)
-    row = {"vx": vx, "trials": trials, "successes": int(success.sum()), "falls": int(fell.sum())}
+    stopped = [segment_at(spans, x) for x in furthest[~success].tolist()]
+    row = {
+        "vx": vx,
+        "trials": trials,
+        "successes": int(success.sum()),
+        "falls": int(fell.sum()),
+        "mean_furthest_x": round(float(furthest.mean()), 2),
+        "most_failed_in": max(set(stopped), key=stopped.count) if stopped else "",
+    }
     return row, trace.rows if trace is not None else []
+
+
+def segment_at(spans: list[tuple[str, float, float]], x: float) -> str:
+    """The kind of the course segment that holds x ('start' before the first, 'end' after the last)."""
+    for kind, start, end in spans:
+        if start <= x < end:
+            return kind
+    return "start" if spans and x < spans[0][1] else "end"
 
 
 def plot(
@@ -127,11 +150,16 @@ def main(argv: list[str] | None = None) -> list[dict]:
         rows, trace = [], []
         for vx in args.vx:
             legs = ("FR", "RL") if vx == traced_vx else ()
-            row, rows_trace = run_speed(cfg, args.checkpoint, args.spinal_checkpoint, vx, args.trials, device, legs)
+            row, rows_trace = run_speed(
+                cfg, args.checkpoint, args.spinal_checkpoint, vx, args.trials, device, spans, legs
+            )
             trace = rows_trace or trace
             rows.append(row)
             print_row(
-                row, args.json, f"vx={vx:.2f} m/s  successes={row['successes']}/{row['trials']}  falls={row['falls']}"
+                row,
+                args.json,
+                f"vx={vx:.2f} m/s  successes={row['successes']}/{row['trials']}  falls={row['falls']}  "
+                f"furthest x={row['mean_furthest_x']} m  most failed in: {row['most_failed_in'] or '-'}",
             )
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
