@@ -213,3 +213,15 @@ def test_segment_at_names_the_segment_that_holds_x() -> None:
 
     spans = [("flat", 0.0, 2.0), ("stairs_up", 2.0, 3.55), ("gap", 3.55, 3.8)]
     assert [segment_at(spans, x) for x in (-0.5, 0.0, 2.0, 3.6, 9.0)] == ["start", "flat", "stairs_up", "gap", "end"]
+
+
+def test_every_shipped_course_file_loads_with_its_obstacles() -> None:
+    from hiercpg import RESOURCES_DIR
+    from hiercpg.experiments.rough_course import load_course
+
+    files = sorted((RESOURCES_DIR / "courses").glob("*.json"))
+    assert len(files) >= 2
+    for path in files:
+        columns, spans = load_course(path)
+        assert {"stairs_up", "stairs_down", "box", "gap", "uneven"} <= {kind for kind, _, _ in spans}, path.name
+        assert np.isfinite(columns[:, 1:]).all()
