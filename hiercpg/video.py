@@ -57,6 +57,9 @@ class Mp4Writer:
         self.container.close()
 
 
+NEAR_CLIP_M, FAR_CLIP_M = 0.01, 100.0
+
+
 class TiledRenderer:
     """Renders several MjData of one model into a grid (2 columns) of views that follow each trunk."""
 
@@ -73,6 +76,10 @@ class TiledRenderer:
         model.vis.headlight.diffuse[:] = 0.7
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, TILE_WIDTH)
         model.vis.global_.offheight = max(model.vis.global_.offheight, TILE_HEIGHT)
+        # Clip planes are fractions of the model's extent, which the parked terrain boxes (far below) inflate
+        # to hundreds of metres: pin them to 1 cm and 100 m, or everything near the camera is clipped.
+        model.vis.map.znear = NEAR_CLIP_M / model.stat.extent
+        model.vis.map.zfar = FAR_CLIP_M / model.stat.extent
         self.model = model
         self.trunk = model.body("trunk").id if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "trunk") >= 0 else 1
         self.scene = mujoco.MjvScene(model, maxgeom=2000)

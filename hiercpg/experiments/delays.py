@@ -1,7 +1,7 @@
 """Sensorimotor delays (Fig. 5): success rates at 0.9 m/s on six terrains for delays of one sensor group
 at a time (IMU, joint states, height map, all) in one policy's inputs at a time (spinal or descending).
 
-    python -m hiercpg.experiments.delays --checkpoint <descending policy> [--spinal_checkpoint FILE]
+    python -m hiercpg.experiments.delays [--checkpoint <descending policy>] [--spinal_checkpoint FILE]
         [--delays_ms 10 30 50 90 170 250 330] [--trials 5] [--vx 0.9] [--device D] [--json] [--out DIR]
 
 Every (policy, group, delay, trial) is one env of one batch per terrain, with its own ring buffer (the

@@ -1,6 +1,6 @@
 """Flat-terrain ablation (Fig. 3): the descending policy is switched off at t = 5 s and on again at t = 10 s.
 
-    python -m hiercpg.experiments.flat_ablation --checkpoint <descending policy> [--spinal_checkpoint FILE]
+    python -m hiercpg.experiments.flat_ablation [--checkpoint <descending policy>] [--spinal_checkpoint FILE]
         [--vx 0.5 1.0 1.5 2.0] [--num_envs 20] [--device D] [--json] [--out docs/experiments]
 
 Off means zero offsets (x_off = z_off = 0), i.e. the spinal policy alone drives the CPG. Per speed it

@@ -1,6 +1,6 @@
 """Rough course (Fig. 4): one course of stairs, a high obstacle, gaps and uneven ground, N trials per speed.
 
-    python -m hiercpg.experiments.rough_course --checkpoint <descending model or actor>
+    python -m hiercpg.experiments.rough_course [--checkpoint <descending model or actor>]
         [--spinal_checkpoint FILE] [--course resources/courses/paper_course.json]
         [--vx 0.5 0.9 1.5 2.0] [--trials 10] [--device D] [--json] [--out docs/experiments]
 
