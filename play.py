@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hiercpg import LOGS_DIR, RESOURCES_DIR
+from hiercpg import LOGS_DIR, committed_policy
 from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail
 from hiercpg.rl.checkpoints import CheckpointError, checkpoint_from_flags
 
@@ -42,7 +42,7 @@ def resolve_policy_path(task: str, load_run: str | None, checkpoint: str | None)
     """A checkpoint file from the flags (a path, or run + model number, or the committed policy)."""
     if load_run or checkpoint:
         return checkpoint_from_flags(LOGS_DIR / task, load_run, checkpoint)
-    committed = RESOURCES_DIR / "policies" / f"{task}.pt"
+    committed = committed_policy(task)
     if not committed.is_file():
         raise UsageError(f"no --checkpoint given and no committed policy at {committed}")
     return committed

@@ -27,7 +27,6 @@ import time
 
 import mujoco
 import torch
-import warp as wp
 
 from hiercpg import ROOT_DIR
 from hiercpg.cli import ArgumentParser, fail, positive_int
@@ -212,5 +211,4 @@ def _emit(row: dict, as_json: bool) -> None:
 
 
 if __name__ == "__main__":
-    wp.config.log_level = wp.LOG_WARNING
     main()

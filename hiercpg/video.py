@@ -172,15 +172,19 @@ class EnvRecorder:
         if self.clip is None:
             return
         if (step - self.clip_start) % self.stride == 0:
-            qpos = env.sim.qpos[self.robots].cpu().numpy()
-            boxes = env.sim.geom_xpos[self.robots][:, self.terrain_geoms].cpu().numpy()
-            for k, data in enumerate(self.datas):
-                data.qpos[:] = qpos[k]
-                mujoco.mj_kinematics(self.model, data)
-                data.geom_xpos[self.terrain_geoms] = boxes[k]  # this world's own terrain boxes
+            self.copy_state(env)
             self.clip.write(self.renderer.render(self.datas))
         if step - self.clip_start + 1 >= self.length_steps:
             self.finish_clip()
+
+    def copy_state(self, env) -> None:
+        """The recorded worlds' poses and their own terrain boxes, from the device into the CPU MjData copies."""
+        qpos = env.sim.qpos[self.robots].cpu().numpy()
+        boxes = env.sim.geom_xpos[self.robots][:, self.terrain_geoms].cpu().numpy()
+        for k, data in enumerate(self.datas):
+            data.qpos[:] = qpos[k]
+            mujoco.mj_kinematics(self.model, data)
+            data.geom_xpos[self.terrain_geoms] = boxes[k]
 
     def finish_clip(self) -> None:
         if self.clip is not None:

@@ -111,29 +111,20 @@ def run_module(module: str, *args: str) -> subprocess.CompletedProcess:
     )
 
 
+def run_experiment(name: str, policies: tuple[Path, Path], out: Path, *args: str) -> subprocess.CompletedProcess:
+    """An experiment command on the CPU with the untrained policies, --json, writing under out."""
+    spinal, desc = policies
+    common = ["--checkpoint", str(desc), "--spinal_checkpoint", str(spinal), "--device", "cpu", "--json"]
+    return run_module(f"hiercpg.experiments.{name}", *common, *args, "--out", str(out))
+
+
 def test_rough_course_command_writes_its_table_trace_and_figure(
     random_policies: tuple[Path, Path], tmp_path: Path
 ) -> None:
-    spinal, desc = random_policies
     course = tmp_path / "short.json"
     course.write_text('[{"type": "flat", "length": 1.0}, {"type": "box", "height": 0.1, "length": 0.6}]')
-    result = run_module(
-        "hiercpg.experiments.rough_course",
-        "--checkpoint",
-        str(desc),
-        "--spinal_checkpoint",
-        str(spinal),
-        "--course",
-        str(course),
-        "--vx",
-        "1.0",
-        "--trials",
-        "2",
-        "--device",
-        "cpu",
-        "--json",
-        "--out",
-        str(tmp_path / "out"),
+    result = run_experiment(
+        "rough_course", random_policies, tmp_path / "out", "--course", str(course), "--vx", "1.0", "--trials", "2"
     )
     assert result.returncode == 0, result.stderr[-2000:]
     row = json.loads(result.stdout.strip().splitlines()[-1])
@@ -150,23 +141,7 @@ def test_rough_course_command_writes_its_table_trace_and_figure(
 def test_flat_ablation_command_switches_the_descending_policy_off(
     random_policies: tuple[Path, Path], tmp_path: Path
 ) -> None:
-    spinal, desc = random_policies
-    result = run_module(
-        "hiercpg.experiments.flat_ablation",
-        "--checkpoint",
-        str(desc),
-        "--spinal_checkpoint",
-        str(spinal),
-        "--vx",
-        "1.0",
-        "--num_envs",
-        "2",
-        "--device",
-        "cpu",
-        "--json",
-        "--out",
-        str(tmp_path / "out"),
-    )
+    result = run_experiment("flat_ablation", random_policies, tmp_path / "out", "--vx", "1.0", "--num_envs", "2")
     assert result.returncode == 0, result.stderr[-2000:]
     row = json.loads(result.stdout.strip().splitlines()[-1])
     assert {"mean_vx_on", "mean_vx_off", "change", "falls"} <= set(row)
@@ -179,24 +154,8 @@ def test_flat_ablation_command_switches_the_descending_policy_off(
 
 
 def test_delay_command_runs_every_condition_in_one_batch(random_policies: tuple[Path, Path], tmp_path: Path) -> None:
-    spinal, desc = random_policies
-    result = run_module(
-        "hiercpg.experiments.delays",
-        "--checkpoint",
-        str(desc),
-        "--spinal_checkpoint",
-        str(spinal),
-        "--delays_ms",
-        "30",
-        "--terrains",
-        "flat",
-        "--trials",
-        "1",
-        "--device",
-        "cpu",
-        "--json",
-        "--out",
-        str(tmp_path / "out"),
+    result = run_experiment(
+        "delays", random_policies, tmp_path / "out", "--delays_ms", "30", "--terrains", "flat", "--trials", "1"
     )
     assert result.returncode == 0, result.stderr[-2000:]
     rows = [json.loads(line) for line in result.stdout.splitlines() if line.startswith("{")]
@@ -204,7 +163,7 @@ def test_delay_command_runs_every_condition_in_one_batch(random_policies: tuple[
     assert ("descending", "vision") in conditions and ("spinal", "vision") not in conditions  # no map for the spine
     assert len(rows) == 1 + 7 and all(0.0 <= r["success"] <= 1.0 for r in rows)
     assert (tmp_path / "out" / "delays.png").is_file()
-    bad = run_module("hiercpg.experiments.delays", "--checkpoint", str(desc), "--delays_ms", "15")
+    bad = run_module("hiercpg.experiments.delays", "--checkpoint", str(random_policies[1]), "--delays_ms", "15")
     assert bad.returncode == 2 and "multiples of the 10 ms" in bad.stderr
 
 

@@ -10,14 +10,14 @@ from pathlib import Path
 import mujoco
 import pytest
 
-from hiercpg import A1_XML, RESOURCES_DIR, ROOT_DIR
+from hiercpg import A1_XML, ROOT_DIR, committed_policy
 from hiercpg.export import export
 
 
 @pytest.fixture(scope="module")
 def committed_export(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The committed spinal policy, exported."""
-    return export("a1_spinal", RESOURCES_DIR / "policies" / "a1_spinal.pt", tmp_path_factory.mktemp("exp") / "e")
+    return export("a1_spinal", committed_policy("a1_spinal"), tmp_path_factory.mktemp("exp") / "e")
 
 
 def run_sim2sim(*args: str) -> subprocess.CompletedProcess:

@@ -77,25 +77,19 @@ def test_robot_on_box_terrain_is_in_view(cpu_device: str) -> None:
     """The parked terrain boxes inflate the model's extent; the clip planes must still show the robot."""
     import dataclasses
 
-    import mujoco
     import torch
 
     from hiercpg.registry import get_task
-    from hiercpg.video import EnvRecorder
+    from hiercpg.video import EnvRecorder, TiledRenderer
 
     task = get_task("a1_descending")
     env = task.env_class(dataclasses.replace(task.make_env_cfg(), num_envs=1), cpu_device)
     env.step(torch.zeros(1, 8))
     recorder = EnvRecorder(env, Path("unused"), robots=1)
-    data = recorder.datas[0]
-    data.qpos[:] = env.sim.qpos[0].numpy()
-    mujoco.mj_kinematics(recorder.model, data)
-    data.geom_xpos[recorder.terrain_geoms] = env.sim.geom_xpos[0][recorder.terrain_geoms].numpy()
-    from hiercpg.video import TiledRenderer
-
+    recorder.copy_state(env)
     renderer = TiledRenderer(recorder.model, 1)
     try:
-        rgb = renderer.render([data]).astype(int)
+        rgb = renderer.render(recorder.datas).astype(int)
     finally:
         renderer.close()
     # The trunk is orange (0.85, 0.55, 0.2): a visible share of the frame must be that colour.

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import torch
 from tensordict import TensorDict
 
-from hiercpg import RESOURCES_DIR
+from hiercpg import committed_policy
 from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
 from hiercpg.envs.config import SPINAL_REWARDS, EnvCfg, HeightScanCfg, InitStateCfg, ObservationCfg, RewardCfg
@@ -45,7 +45,7 @@ class DescendingEnvCfg(EnvCfg):
     observations: ObservationCfg = field(default_factory=lambda: ObservationCfg(terms=DESCENDING_TERMS))
     rewards: RewardCfg = field(default_factory=lambda: RewardCfg(terms=DESCENDING_REWARDS))
     init_state: InitStateCfg = field(default_factory=lambda: InitStateCfg(xy_range=0.3))
-    spinal_checkpoint: str = str(RESOURCES_DIR / "policies" / "a1_spinal.pt")
+    spinal_checkpoint: str = str(committed_policy("a1_spinal"))
     """The phase-1 actor (an exported actor file or a training checkpoint of a1_spinal)."""
     spinal_terms: tuple[obs.ObsTerm, ...] = obs.SPINAL_TERMS
     """What the spinal actor reads: the first columns of the policy observation."""

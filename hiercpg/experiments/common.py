@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hiercpg import RESOURCES_DIR
+from hiercpg import committed_policy
 from hiercpg.cli import ArgumentParser
 from hiercpg.cpg import LEG_NAMES
 from hiercpg.envs.config import InitStateCfg
@@ -18,15 +18,13 @@ from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import act, load_actor
 from hiercpg.terrain import CurriculumTerrainCfg
 
-COMMITTED_DESCENDING = RESOURCES_DIR / "policies" / "a1_descending.pt"
-
 
 def experiment_parser(prog: str, description: str | None) -> ArgumentParser:
     """The flags every experiment takes: the descending policy, its spinal actor, device, --json, --out."""
     parser = ArgumentParser(prog=prog, description=description)
     parser.add_argument(
         "--checkpoint",
-        default=str(COMMITTED_DESCENDING),
+        default=str(committed_policy("a1_descending")),
         help="the descending policy, checkpoint or actor file (default: the committed one)",
     )
     parser.add_argument("--spinal_checkpoint", help="the spinal actor it was trained with (default: committed)")
