@@ -7,7 +7,9 @@ import time
 LAUNCHED = time.time()  # before the heavy imports: the cold-start figure counts them
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import dataclasses  # noqa: E402
+import signal  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from hiercpg import LOGS_DIR  # noqa: E402
@@ -104,10 +106,32 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
             f"graph={'on' if env.sim.uses_graph else 'off'})",
             flush=True,
         )
-    runner.learn(num_learning_iterations=max_iterations, init_at_random_ep_len=True)
+    try:
+        with _interrupt_on_sigterm():
+            runner.learn(num_learning_iterations=max_iterations, init_at_random_ep_len=True)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (a scheduler's time limit): keep what was learned
+        if run_dir is None:
+            raise
+        path = run_dir / f"model_{runner.current_learning_iteration}.pt"
+        runner.save(str(path))
+        print(f"hiercpg: interrupted; saved {path} (resume with --resume --load_run {run_dir.name})", flush=True)
     if env.recorder is not None:
         env.recorder.close()
     return run_dir
+
+
+@contextlib.contextmanager
+def _interrupt_on_sigterm():
+    """Turn SIGTERM into KeyboardInterrupt while training, so `timeout` or a scheduler ends it like Ctrl-C."""
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

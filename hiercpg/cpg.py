@@ -47,19 +47,18 @@ class CpgCfg:
     """L_pntr: maximum foot push below nominal during stance [m]."""
     initial_phases: tuple[float, float, float, float] = (0.0, math.pi, math.pi, 0.0)
     """Trot phases (FR, FL, RR, RL) at reset [rad]."""
-    x_offset_range: tuple[float, float] = (-0.1, 0.1)
-    """Range of the descending x_off [m] (zero in phase 1)."""
-    z_offset_range: tuple[float, float] = (-0.1, 0.1)
-    """Range of the descending z_off [m] (zero in phase 1)."""
 
 
 @dataclass(frozen=True)
 class LegGeometry:
-    """A1 leg lengths, read from resources/a1/a1.xml (hip offset l1, thigh l2, calf l3) [m]."""
+    """A1 leg lengths [m] and joint ranges [rad], as in resources/a1/a1.xml (tests check they agree)."""
 
     hip_offset: float = 0.08505
     thigh_length: float = 0.2
     calf_length: float = 0.2
+    hip_range: tuple[float, float] = (-0.802851, 0.802851)
+    thigh_range: tuple[float, float] = (-1.0472, 4.18879)
+    calf_range: tuple[float, float] = (-2.69653, -0.916298)
 
 
 @wp.func
@@ -98,26 +97,6 @@ def foot_target(
     return wp.vec3(x, side * hip_offset, z)
 
 
-@wp.func
-def leg_ik(foot: wp.vec3, side: float, l1: float, l2: float, l3: float) -> wp.vec3:
-    """Analytic A1 leg IK (knee-backward branch): hip-frame foot position -> (hip, thigh, calf) angles."""
-    x = foot[0]
-    y = foot[1]
-    z = foot[2]
-    d = (x * x + y * y + z * z - l1 * l1 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)
-    d = wp.clamp(d, -1.0, 1.0)
-    q_calf = wp.atan2(-wp.sqrt(1.0 - d * d), d)
-    r_yz = wp.sqrt(wp.max(y * y + z * z - l1 * l1, 0.0))
-    q_hip = wp.atan2(z, y) + wp.atan2(r_yz, side * l1)
-    q_thigh = wp.atan2(-x, r_yz) - wp.atan2(l3 * wp.sin(q_calf), l2 + l3 * wp.cos(q_calf))
-    # atan2 sums can leave the (-pi, pi] range; wrap the hip so it stays near zero.
-    if q_hip > wp.pi:
-        q_hip = q_hip - 2.0 * wp.pi
-    if q_hip < -wp.pi:
-        q_hip = q_hip + 2.0 * wp.pi
-    return wp.vec3(q_hip, q_thigh, q_calf)
-
-
 @wp.struct
 class CpgParams:
     """Scalar parameters of the CPG -> IK -> PD pipeline, passed to the kernel as one struct."""
@@ -135,6 +114,43 @@ class CpgParams:
     kd: float
     torque_limit: float
     power_weight: float
+    hip_min: float
+    hip_max: float
+    thigh_min: float
+    thigh_max: float
+    calf_min: float
+    calf_max: float
+
+
+@wp.func
+def leg_ik(foot: wp.vec3, side: float, params: CpgParams) -> wp.vec3:
+    """Analytic A1 leg IK (knee-backward branch): hip-frame foot position -> (hip, thigh, calf) angles.
+
+    A target out of reach is projected onto the workspace along its direction from the hip (the knee
+    angle clamped to its joint range), and every angle is kept inside its joint range, so the PD loop
+    never chases a pose the leg cannot take.
+    """
+    l1 = params.hip_offset
+    l2 = params.thigh_length
+    l3 = params.calf_length
+    x = foot[0]
+    y = foot[1]
+    z = foot[2]
+    d = (x * x + y * y + z * z - l1 * l1 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)
+    # cos(q_calf) over the knee range [calf_min, calf_max] (both negative) spans [cos(calf_min), cos(calf_max)].
+    d = wp.clamp(d, wp.cos(params.calf_min), wp.cos(params.calf_max))
+    q_calf = wp.atan2(-wp.sqrt(1.0 - d * d), d)
+    r_yz = wp.sqrt(wp.max(y * y + z * z - l1 * l1, 0.0))
+    q_hip = wp.atan2(z, y) + wp.atan2(r_yz, side * l1)
+    q_thigh = wp.atan2(-x, r_yz) - wp.atan2(l3 * wp.sin(q_calf), l2 + l3 * wp.cos(q_calf))
+    # atan2 sums can leave the (-pi, pi] range; wrap the hip so it stays near zero.
+    if q_hip > wp.pi:
+        q_hip = q_hip - 2.0 * wp.pi
+    if q_hip < -wp.pi:
+        q_hip = q_hip + 2.0 * wp.pi
+    q_hip = wp.clamp(q_hip, params.hip_min, params.hip_max)
+    q_thigh = wp.clamp(q_thigh, params.thigh_min, params.thigh_max)
+    return wp.vec3(q_hip, q_thigh, q_calf)
 
 
 @wp.func
@@ -188,7 +204,7 @@ def cpg_pd_kernel(
     theta[world, leg] = phase
 
     foot = leg_foot_target(params, amp[0], phase, x_off[world, leg], z_off[world, leg], leg)
-    q_des = leg_ik(foot, leg_side(leg), params.hip_offset, params.thigh_length, params.calf_length)
+    q_des = leg_ik(foot, leg_side(leg), params)
     leg_power = 0.0
     for j in range(3):
         q = qpos[world, 7 + 3 * leg + j]
@@ -208,9 +224,7 @@ def foot_ik_kernel(
 ):
     """IK for arbitrary hip-frame foot positions (used by tests, play and sim-to-sim tools)."""
     world, leg = wp.tid()
-    joints[world, leg] = leg_ik(
-        feet[world, leg], leg_side(leg), params.hip_offset, params.thigh_length, params.calf_length
-    )
+    joints[world, leg] = leg_ik(feet[world, leg], leg_side(leg), params)
 
 
 @wp.kernel
@@ -239,11 +253,6 @@ class PdGains:
     """Damping [N*m*s/rad]."""
     torque_limit: float = 33.5
     """A1 motor limit [N*m]; PD torques are clipped to it."""
-
-
-def scale_to_range(action: torch.Tensor, low: float, high: float) -> torch.Tensor:
-    """Map an action in [-1, 1] (clipped) linearly onto [low, high]."""
-    return low + 0.5 * (action.clamp(-1.0, 1.0) + 1.0) * (high - low)
 
 
 class CentralPatternGenerator:
@@ -296,19 +305,20 @@ class CentralPatternGenerator:
         self.params.kd = gains.kd
         self.params.torque_limit = gains.torque_limit
         self.params.power_weight = 1.0 / decimation
+        self.params.hip_min, self.params.hip_max = legs.hip_range
+        self.params.thigh_min, self.params.thigh_max = legs.thigh_range
+        self.params.calf_min, self.params.calf_max = legs.calf_range
         self._initial_phases = torch.tensor(cfg.initial_phases, device=self.r.device)
 
-    def set_spinal_action(self, action: torch.Tensor) -> None:
-        """Spinal action (N, 8) in [-1, 1]: mu for the 4 legs, then nu."""
-        cfg = self.cfg
-        self.mu[:] = scale_to_range(action[:, :4], *cfg.amplitude_range)
-        nu_low, nu_high = (2.0 * math.pi * f for f in cfg.frequency_range_hz)
-        self.nu[:] = scale_to_range(action[:, 4:8], nu_low, nu_high)
+    def set_rhythm(self, mu: torch.Tensor, nu: torch.Tensor) -> None:
+        """The spinal commands (N, 4) each: intrinsic amplitude mu and frequency nu [rad/s]."""
+        self.mu[:] = mu
+        self.nu[:] = nu
 
-    def set_descending_action(self, action: torch.Tensor) -> None:
-        """Descending action (N, 8) in [-1, 1]: x_off for the 4 legs, then z_off."""
-        self.x_off[:] = scale_to_range(action[:, :4], *self.cfg.x_offset_range)
-        self.z_off[:] = scale_to_range(action[:, 4:8], *self.cfg.z_offset_range)
+    def set_offsets(self, x_off: torch.Tensor, z_off: torch.Tensor) -> None:
+        """The descending commands (N, 4) each: foot offsets x_off, z_off of eq. 3-4 [m]."""
+        self.x_off[:] = x_off
+        self.z_off[:] = z_off
 
     def reset_masked(self, mask: torch.Tensor) -> None:
         """Start the envs where mask (N,) is True standing (r = 1, zero step length) at the trot phases."""

@@ -61,15 +61,15 @@ def export(
         cfg = dataclasses.replace(cfg, spinal_checkpoint=spinal_checkpoint)
     env = task.env_class(cfg, device)
     actor = task_policy(task, env, str(checkpoint), device)
-    hierarchical = hasattr(env, "spinal_actor")
-    spinal, descending = (env.spinal_actor, actor) if hierarchical else (actor, None)
+    offset_map = getattr(env, "offset_map", None)
+    spinal, descending = (env.spinal_actor, actor) if offset_map is not None else (actor, None)
     num_spinal_obs = spinal.obs_dim
     controller = CpgController(
         spinal.as_jit(),
         num_spinal_obs,
-        cfg.action_scale,
-        dataclasses.asdict(cfg.cpg),
+        env.spinal_map.cpu(),
         descending.as_jit() if descending is not None else None,
+        offset_map.cpu() if offset_map is not None else None,
     ).eval()
 
     out_dir = out_dir or checkpoint.parent / "exported"
@@ -132,7 +132,8 @@ def _metadata(task: str, env, num_spinal_obs: int, train_cfg) -> dict:
         "observation": observation,
         "observation_clip": cfg.observations.clip,
         "outputs": OUTPUTS_HIERARCHY if num_spinal_obs < env.num_obs else OUTPUTS_SPINAL,
-        "action_scale": cfg.action_scale,
+        "spinal_action_map": env.spinal_map.describe(),
+        "offset_action_map": env.offset_map.describe() if hasattr(env, "offset_map") else None,
         "cpg": dataclasses.asdict(cfg.cpg),
         "pd": dataclasses.asdict(cfg.pd),
         "leg_geometry": {

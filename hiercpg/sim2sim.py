@@ -32,6 +32,7 @@ from hiercpg.envs.descending_env import DESCENDING_TERMS
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import make_robot_state
 from hiercpg.math import quat_from_euler
+from hiercpg.policies import ActionMap
 from hiercpg.rl.checkpoints import CheckpointError, load_tensors
 from hiercpg.rl.config import PolicyCfg, TrainCfg
 from hiercpg.rl.policy import make_actor
@@ -57,8 +58,13 @@ def load_controller(folder: Path) -> tuple[CpgController, dict]:
     if "descending_actor_state_dict" in weights:
         descending = actor("descending_actor_state_dict", metadata["num_obs"])
     spinal = actor("spinal_actor_state_dict", metadata["num_spinal_obs"])
+    offset_map = metadata["offset_action_map"]
     controller = CpgController(
-        spinal, metadata["num_spinal_obs"], metadata["action_scale"], metadata["cpg"], descending
+        spinal,
+        metadata["num_spinal_obs"],
+        ActionMap.from_description(metadata["spinal_action_map"]),
+        descending,
+        ActionMap.from_description(offset_map) if offset_map is not None else None,
     )
     return controller.eval(), metadata
 

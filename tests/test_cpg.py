@@ -7,7 +7,7 @@ import math
 import torch
 import warp as wp
 
-from hiercpg.cpg import CentralPatternGenerator, CpgCfg, PdGains, scale_to_range
+from hiercpg.cpg import CentralPatternGenerator, CpgCfg, PdGains
 
 DT = 0.001
 
@@ -98,17 +98,6 @@ def test_foot_trace_follows_swing_and_stance_curves() -> None:
     assert torch.allclose(feet[:, 0], torch.tensor([-step_length, 0.0, step_length, 0.0]), atol=1e-6)
     assert abs(feet[1, 2].item() - (-cfg.body_height + cfg.ground_clearance)) < 1e-6
     assert abs(feet[3, 2].item() - (-cfg.body_height - cfg.ground_penetration)) < 1e-6
-
-
-def test_spinal_action_scaling() -> None:
-    cfg = CpgCfg()
-    cpg = make_cpg(2)
-    action = torch.tensor([[-1.0] * 8, [5.0] * 8])  # out-of-range actions are clipped
-    cpg.set_spinal_action(action)
-    assert torch.allclose(cpg.mu[0], torch.full((4,), cfg.amplitude_range[0]))
-    assert torch.allclose(cpg.mu[1], torch.full((4,), cfg.amplitude_range[1]))
-    assert torch.allclose(cpg.nu[1], torch.full((4,), 2 * math.pi * cfg.frequency_range_hz[1]))
-    assert torch.allclose(scale_to_range(torch.zeros(1), -0.1, 0.3), torch.tensor([0.1]))
 
 
 def test_pd_torque_is_clipped_and_power_accumulates() -> None:

@@ -46,10 +46,15 @@ def test_observation_groups_and_the_spinal_slice(spinal_file: Path, cpu_device: 
 def test_actions_drive_the_offsets_and_the_spinal_actor_drives_the_cpg(spinal_file: Path, cpu_device: str) -> None:
     env = DescendingEnv(descending_cfg(spinal_file), cpu_device)
     spinal_obs = env.get_observations()["spinal"].clone()
-    env.step(torch.full((5, 8), 4.0))  # x 0.25 -> +1: the top of both offset ranges
-    cfg = env.cfg.cpg
-    assert torch.allclose(env.cpg.x_off, torch.full((5, 4), cfg.x_offset_range[1]))
-    assert torch.allclose(env.cpg.z_off, torch.full((5, 4), cfg.z_offset_range[1]))
+    scale = env.cfg.offsets.action_scale
+    env.step(torch.full((5, 8), 1.0 / scale))  # unit action +1: the top of both offset ranges
+    cfg = env.cfg.offsets
+    assert torch.allclose(env.cpg.x_off, torch.full((5, 4), cfg.x_range[1]))
+    assert torch.allclose(env.cpg.z_off, torch.full((5, 4), cfg.z_range[1]))
+    spinal_obs = env.get_observations()["spinal"].clone()
+    env.step(torch.full((5, 8), -0.5 / scale))  # unit -0.5: half way to the bottom of each range
+    assert torch.allclose(env.cpg.z_off, torch.full((5, 4), 0.5 * cfg.z_range[0]))
+    assert torch.allclose(env.descending_action, torch.full((5, 8), -0.5))
     with torch.inference_mode():
         expected = (env.spinal_actor(env._obs.__class__({"spinal": spinal_obs}, batch_size=[5])) * 0.25).clamp(-1, 1)
     assert torch.allclose(env.spinal_action, expected, atol=1e-6)
@@ -122,3 +127,27 @@ def test_curriculum_terrain_has_every_type(spinal_file: Path, cpu_device: str) -
         _, rewards, _, extras = env.step(torch.zeros(10, 8))
         assert torch.isfinite(rewards).all()
     assert "Curriculum/level_gaps" in extras["log"]
+
+
+def test_curriculum_levels_survive_a_resume(spinal_file: Path, cpu_device: str, tmp_path: Path) -> None:
+    from hiercpg.registry import get_task
+    from hiercpg.rl.runner import Runner
+
+    train_cfg = get_task("a1_descending").make_train_cfg().to_rsl_rl()
+    env = DescendingEnv(descending_cfg(spinal_file, num_envs=10), cpu_device)
+    env.terrain.levels[:] = torch.arange(10) % 10
+    Runner(env, train_cfg, "a1_descending", None, cpu_device).save(str(tmp_path / "model_7.pt"))
+
+    same = DescendingEnv(descending_cfg(spinal_file, num_envs=10), cpu_device)
+    Runner(same, train_cfg, "a1_descending", None, cpu_device).load(str(tmp_path / "model_7.pt"))
+    assert torch.equal(same.terrain.levels, env.terrain.levels)
+    expected = same.terrain.bank[same.terrain.types, same.terrain.levels, same.terrain.variants]
+    assert torch.equal(same.terrain.columns, expected)  # the courses follow the restored levels
+    assert (same.episode_length_buf == 0).all()  # every episode restarted on its restored course
+
+    # Another env count: each env draws a level from the saved envs of its own terrain type.
+    other = DescendingEnv(descending_cfg(spinal_file, num_envs=15), cpu_device)
+    Runner(other, train_cfg, "a1_descending", None, cpu_device).load(str(tmp_path / "model_7.pt"))
+    for t in range(5):
+        saved = set(env.terrain.levels[env.terrain.types == t].tolist())
+        assert set(other.terrain.levels[other.terrain.types == t].tolist()) <= saved

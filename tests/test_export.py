@@ -20,8 +20,7 @@ from tests.conftest import random_actor_file, small_cfg
 
 def live_commands(env: LeggedEnv, action: torch.Tensor) -> torch.Tensor:
     """What the env would give the CPG for a raw policy output."""
-    unit = (action * env.cfg.action_scale).clamp(-1, 1)
-    env.cpg.set_spinal_action(unit)
+    env._apply_spinal(action)
     return torch.cat([env.cpg.mu, env.cpg.nu], dim=1).clone()
 
 
@@ -54,7 +53,7 @@ def test_spinal_export_matches_the_live_policy(spinal_export: tuple[Path, torch.
     assert metadata["terminations"] == {"trunk_contact": True, "max_tilt": 1.0, "min_base_height": 0.15}
     assert metadata["joint_names"][:3] == ["FR_hip_joint", "FR_thigh_joint", "FR_calf_joint"]
     assert [t["name"] for t in metadata["observation"]][:2] == ["cpg_r", "cpg_r_dot"]
-    assert json.loads((folder / "metadata.json").read_text())["format"] == "hiercpg-controller-1"
+    assert json.loads((folder / "metadata.json").read_text())["format"] == "hiercpg-controller-2"
 
 
 def test_hierarchy_export_maps_obs_to_cpg_parameters_and_offsets(tmp_path: Path, cpu_device: str) -> None:
@@ -69,10 +68,11 @@ def test_hierarchy_export_maps_obs_to_cpg_parameters_and_offsets(tmp_path: Path,
     obs = torch.randn(8, env.num_obs)
     groups = env._obs.__class__({"policy": obs, "spinal": obs[:, :64]}, batch_size=[8])
     with torch.inference_mode():
-        spinal_unit = (env.spinal_actor(groups) * 0.25).clamp(-1, 1)
-        offsets_unit = (descending(groups) * 0.25).clamp(-1, 1)
-    env.cpg.set_spinal_action(spinal_unit)
-    env.cpg.set_descending_action(offsets_unit)
+        spinal_raw, descending_raw = env.spinal_actor(groups), descending(groups)
+    env._apply_spinal(spinal_raw)
+    _, offsets_unit = env.offset_map(descending_raw)
+    env.cpg.set_offsets(*env.offset_map.command(offsets_unit).split(4, dim=1))
+    spinal_unit = env.spinal_action.clone()
     expected = torch.cat([env.cpg.mu, env.cpg.nu, env.cpg.x_off, env.cpg.z_off], dim=1)
     commands, actions = torch.jit.load(str(folder / "controller.pt"))(obs)
     assert commands.shape == (8, 16) and torch.allclose(commands, expected, atol=1e-5)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 import torch
 
 from hiercpg import A1_XML
-from hiercpg.cpg import LEG_NAMES, CentralPatternGenerator, CpgCfg, PdGains, inverse_kinematics
+from hiercpg.cpg import LEG_NAMES, CentralPatternGenerator, CpgCfg, LegGeometry, PdGains, inverse_kinematics
 
 
 def hip_frame_feet(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
@@ -61,3 +63,25 @@ def test_nominal_stance_puts_feet_under_hips() -> None:
     data.qpos[7:] = joints.reshape(12).numpy()
     mujoco.mj_kinematics(model, data)
     assert np.abs(hip_frame_feet(model, data) - targets[0].numpy()).max() < 1e-5
+
+
+def test_ik_never_leaves_the_joint_ranges_and_projects_unreachable_targets() -> None:
+    params = CentralPatternGenerator(1, CpgCfg(), PdGains(), 0.001, 10, "cpu").params
+    legs = LegGeometry()
+    model = mujoco.MjModel.from_xml_path(str(A1_XML))
+    for part, bounds in (("hip", legs.hip_range), ("thigh", legs.thigh_range), ("calf", legs.calf_range)):
+        assert np.allclose(model.joint(f"FR_{part}_joint").range, bounds, atol=1e-5), part
+    # Targets all over a box around the hip, far outside the workspace included.
+    feet = torch.empty(2000, 4, 3).uniform_(-0.5, 0.5)
+    joints = inverse_kinematics(feet, params)
+    for j, (low, high) in enumerate((legs.hip_range, legs.thigh_range, legs.calf_range)):
+        assert joints[..., j].min() >= low - 1e-6 and joints[..., j].max() <= high + 1e-6
+    # A target straight below the hip beyond reach lands at full reach (knee at its limit), same direction.
+    reach = 2 * 0.2 * math.cos(-legs.calf_range[1] / 2)
+    far = torch.tensor([[[0.0, -params.hip_offset, -0.5], [0.0, params.hip_offset, -0.5]] * 2])
+    data = mujoco.MjData(model)
+    data.qpos[3:7] = [1, 0, 0, 0]
+    data.qpos[7:] = inverse_kinematics(far, params).reshape(12).numpy()
+    mujoco.mj_kinematics(model, data)
+    feet_fk = hip_frame_feet(model, data)
+    assert np.allclose(feet_fk[:, 2], -reach, atol=1e-4) and np.abs(feet_fk[:, 0]).max() < 1e-4

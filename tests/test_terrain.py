@@ -26,10 +26,16 @@ def test_stairs_have_the_step_width_and_height_of_their_level(difficulty: float)
         columns = course(kind, difficulty)
         assert np.allclose(np.diff(columns[:, 0]), CFG.column_length)  # contiguous 0.31 m treads
         steps = np.diff(columns[:, 1])
-        risers = steps[np.abs(steps) > 1e-6]
-        assert len(risers) == CFG.num_steps and np.allclose(risers, sign * rise, atol=1e-6)
+        risers = np.abs(steps) > 1e-6
+        assert np.allclose(steps[risers], sign * rise, atol=1e-6)
+        # Flights of num_steps risers, landings of landing_columns treads, to the end of the course.
+        flight = [True] * CFG.num_steps + [False] * CFG.landing_columns
+        start = int(CFG.start_length / CFG.column_length) - 1
+        pattern = np.resize(flight, len(risers) - start)
+        assert np.array_equal(risers[start:], pattern) and not risers[:start].any()
+        assert risers.mean() > 0.5  # most of the course is steps
         assert np.allclose(columns[:, 1], columns[:, 2])  # level across the walkway
-    assert course("stairs_up", 1.0)[:, 1].max() == pytest.approx(CFG.num_steps * 0.18)
+    assert course("stairs_up", 1.0)[:, 1].max() > 10 * 0.18
 
 
 def test_gap_widths_follow_the_level() -> None:

@@ -17,23 +17,41 @@ from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
 from hiercpg.envs.config import SPINAL_REWARDS, EnvCfg, HeightScanCfg, InitStateCfg, ObservationCfg, RewardCfg
 from hiercpg.envs.legged_env import LeggedEnv
+from hiercpg.policies import ActionMap, offset_blocks
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import load_actor
+from hiercpg.sim import SimulationCfg
 from hiercpg.terrain import CurriculumTerrainCfg, TerrainCfg
 
 DESCENDING_REWARDS: tuple[rew.RewardTerm, ...] = (
     *(rew.RewardTerm(t.name, t.function, 0.01) if t.name == "feet_contact_forces" else t for t in SPINAL_REWARDS),
     rew.RewardTerm("feet_stumble", rew.feet_stumble, 1.0),
-    rew.RewardTerm("descending_action", rew.descending_action, 0.001),
+    rew.RewardTerm("descending_action", rew.descending_action, 0.5),
     rew.RewardTerm("feet_vertical_surface", rew.feet_vertical_surface, 1.0),
 )
 """Table I, phase 2: phase 1's terms with the contact-force weight at 0.01 dt, plus stumble, action and
-vertical-surface penalties (the paper gives no weight for the last; 1 dt per foot here)."""
+vertical-surface penalties (the paper gives no weight for the last; 1 dt per foot here). The action
+penalty acts on the unit action (offset / range end) at 0.5 dt, not the paper's 0.001 dt: at 0.001 dt it
+was ~0.01 % of the reward, the policy kept ~3 cm offsets on flat ground and robots fell when it was
+switched off (docs/results.md)."""
 
 DESCENDING_TERMS: tuple[obs.ObsTerm, ...] = (
     *obs.SPINAL_TERMS,
     obs.ObsTerm("height_map", obs.base_height_over_map, scale=5.0, noise=0.1, group="vision"),
 )
+
+
+@dataclass(frozen=True)
+class OffsetCfg:
+    """The descending action: foot offsets x_off, z_off of eq. 3-4 (the paper gives no ranges; ours)."""
+
+    x_range: tuple[float, float] = (-0.12, 0.12)
+    """x_off [m]: foothold placement fore and aft."""
+    z_range: tuple[float, float] = (-0.08, 0.20)
+    """z_off [m]: mostly upwards (legs drawn towards the body, feet lifted over risers); the leg
+    reaches only 0.06 m below the nominal stance, so more downward range would be clipped by the IK."""
+    action_scale: float = 0.5
+    """Network output x this, clipped to [-1, 1]: the output reaches the ends of the range at +-2."""
 
 
 @dataclass(frozen=True)
@@ -45,6 +63,10 @@ class DescendingEnvCfg(EnvCfg):
     observations: ObservationCfg = field(default_factory=lambda: ObservationCfg(terms=DESCENDING_TERMS))
     rewards: RewardCfg = field(default_factory=lambda: RewardCfg(terms=DESCENDING_REWARDS))
     init_state: InitStateCfg = field(default_factory=lambda: InitStateCfg(xy_range=0.3))
+    sim: SimulationCfg = field(default_factory=lambda: SimulationCfg(nconmax=64, njmax=192))
+    """Box terrain: up to ~50 broadphase pairs per world next to risers (nconmax=24 overflowed on the
+    courses); 15 contacts and 60 constraint rows per world measured at most (fallen robots included)."""
+    offsets: OffsetCfg = field(default_factory=OffsetCfg)
     spinal_checkpoint: str = str(committed_policy("a1_spinal"))
     """The phase-1 actor (an exported actor file or a training checkpoint of a1_spinal)."""
     spinal_terms: tuple[obs.ObsTerm, ...] = obs.SPINAL_TERMS
@@ -58,18 +80,21 @@ class DescendingEnv(LeggedEnv):
         if cfg.observations.terms[: len(cfg.spinal_terms)] != cfg.spinal_terms:
             raise ValueError("the descending observation must start with the spinal observation terms")
         super().__init__(cfg, device)
+        offsets = offset_blocks(cfg.offsets.x_range, cfg.offsets.z_range)
+        self.offset_map = ActionMap(offsets, cfg.offsets.action_scale).to(device)
         self.spinal_actor = load_actor(
             cfg.spinal_checkpoint, self._obs, ["spinal"], 8, spinal_train_cfg or TrainCfg(), "a1_spinal", device
         )
         self.spinal_actor.requires_grad_(False)
 
     def _apply_actions(self, actions: torch.Tensor) -> None:
+        """The frozen spinal actor sets mu, nu; the learned raw output (N, 8) sets x_off, z_off."""
         with torch.inference_mode():
-            spinal = (self.spinal_actor(self._obs) * self.cfg.action_scale).clamp(-1.0, 1.0)
-        self.spinal_action[:] = spinal
-        self.cpg.set_spinal_action(spinal)
-        self.descending_action[:] = actions
-        self.cpg.set_descending_action(actions)
+            spinal_raw = self.spinal_actor(self._obs)
+        self._apply_spinal(spinal_raw)
+        commands, unit = self.offset_map(actions)
+        self.descending_action[:] = unit
+        self.cpg.set_offsets(self.offset_map.block(commands, "x_off"), self.offset_map.block(commands, "z_off"))
 
     def _observation_groups(self, noisy: torch.Tensor, delayed: torch.Tensor, clean: torch.Tensor) -> TensorDict:
         """'policy' (the descending input), 'spinal' (the frozen actor's: its first columns), 'critic'.

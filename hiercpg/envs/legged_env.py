@@ -24,6 +24,7 @@ from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import RobotState, make_robot_state
 from hiercpg.math import quat_from_euler, quat_to_euler, yaw_rotate
+from hiercpg.policies import ActionMap, rhythm_blocks
 from hiercpg.sim import Simulation, TorchGraph
 from hiercpg.terrain import Terrain
 
@@ -74,6 +75,8 @@ class LeggedEnv(VecEnv):
         self._check_joint_order()
         self.terrain.bind(self.sim.mj_model, self.sim.geom_xpos)
         self.cpg = CentralPatternGenerator(self.num_envs, cfg.cpg, cfg.pd, cfg.physics_dt, cfg.decimation, device)
+        rhythm = rhythm_blocks(cfg.cpg.amplitude_range, cfg.cpg.frequency_range_hz)
+        self.spinal_map = ActionMap(rhythm, cfg.action_scale).to(device)
         self.default_joint_pos = self._nominal_joint_pos()
         self._foot_sensor_cols = self._foot_sensor_columns()
         self._trunk_contact_col = self.sim.sensor_slice("trunk_contact").start
@@ -181,7 +184,7 @@ class LeggedEnv(VecEnv):
 
     def _pre_physics(self) -> None:
         """Actions into the CPG, box pool under the robots."""
-        self._apply_actions((self._actions * self.cfg.action_scale).clamp(-1.0, 1.0))
+        self._apply_actions(self._actions)
         self.cpg.begin_policy_step()
         self.terrain.place_boxes(self.sim.qpos[:, 0:3])
 
@@ -225,8 +228,13 @@ class LeggedEnv(VecEnv):
 
     # ---------------------------------------------------------------------------------- step pieces
     def _apply_actions(self, actions: torch.Tensor) -> None:
-        self.spinal_action[:] = actions
-        self.cpg.set_spinal_action(actions)
+        """The policy's raw output (N, 8) -> mu, nu of the CPG."""
+        self._apply_spinal(actions)
+
+    def _apply_spinal(self, raw: torch.Tensor) -> None:
+        commands, unit = self.spinal_map(raw)
+        self.spinal_action[:] = unit
+        self.cpg.set_rhythm(self.spinal_map.block(commands, "mu"), self.spinal_map.block(commands, "nu"))
 
     def _refresh_state(self) -> RobotState:
         sim = self.sim
@@ -353,6 +361,19 @@ class LeggedEnv(VecEnv):
         self._delay_buffer.push(obs, reset=just_reset | self._restart_history)
         self._restart_history.fill_(False)
         return torch.where(self._delay_mask, self._delay_buffer.read(self._delay_steps), obs)
+
+    def training_state(self) -> dict[str, torch.Tensor]:
+        """Env state that training depends on and a resumed run must continue (the terrain levels)."""
+        return {f"terrain_{k}": v.clone() for k, v in self.terrain.training_state().items()}
+
+    def load_training_state(self, state: dict[str, torch.Tensor]) -> None:
+        """Restore training_state() (any num_envs) and restart every episode on the restored terrain."""
+        prefix = "terrain_"
+        self.terrain.load_training_state({k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)})
+        everyone = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        self._reset_masked(everyone, update_curriculum=False)
+        self.state = self._refresh_state()
+        self._obs.update_(self._compute_observations(everyone))
 
     # ---------------------------------------------------------------------------------------- resets
     def reset_idx(self, env_ids: torch.Tensor) -> None:

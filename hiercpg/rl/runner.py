@@ -9,6 +9,7 @@ import json
 import time
 from pathlib import Path
 
+import torch
 from rsl_rl.runners import OnPolicyRunner
 
 from hiercpg.envs.legged_env import LeggedEnv
@@ -29,6 +30,7 @@ class Runner(OnPolicyRunner):
     ) -> None:
         self.task = task
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        self._keep_std_in_range()
         if launch_time is not None:
             self._report_first_iteration(launch_time)
 
@@ -43,10 +45,32 @@ class Runner(OnPolicyRunner):
 
         self.logger.log = log_once
 
+    def _keep_std_in_range(self) -> None:
+        """After every PPO update, clamp the action-std parameter itself into its range.
+
+        rsl_rl clamps the parameter when it builds the distribution, which passes no gradient: a parameter
+        pushed past the cap by the entropy bonus stays there for good (7 of 8 of the first descending
+        policy's stds sat at 1.001-1.003). Projecting the parameter keeps the gradient alive at the cap.
+        """
+        distribution = self.alg.actor.distribution
+        update = self.alg.update
+
+        def update_and_project() -> dict:
+            losses = update()
+            with torch.no_grad():
+                if distribution.std_type == "scalar":
+                    distribution.std_param.clamp_(*distribution.std_range)
+                else:
+                    distribution.log_std_param.clamp_(*distribution.log_std_range)
+            return losses
+
+        self.alg.update = update_and_project
+
     def save(self, path: str, infos: dict | None = None) -> None:
         """Save models, optimizer and iteration; the write is atomic."""
         data = self.alg.save()
         data["iter"] = self.current_learning_iteration
+        data["env_state"] = self.env.training_state()
         data["infos"] = {
             "task": self.task,
             "num_obs": self.env.num_obs,
@@ -64,6 +88,8 @@ class Runner(OnPolicyRunner):
         check_compatible(data, path, self.task, self.env.num_obs, self.env.num_actions)
         if self.alg.load(data, load_cfg, strict):
             self.current_learning_iteration = data["iter"] + 1
+        if data.get("env_state"):
+            self.env.load_training_state(data["env_state"])
         return data.get("infos") or {}
 
 

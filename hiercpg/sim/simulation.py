@@ -38,8 +38,9 @@ class SimulationCfg:
     """Constraint rows per world (hard cap)."""
     use_graph: bool = True
     """Capture the decimation loop into one graph (CUDA with a mempool, or warp's CPU device)."""
-    capture_env_step: bool = False
-    """Also replay the env's torch work around the physics as CUDA graphs (hiercpg.sim.TorchGraph; CUDA only)."""
+    capture_env_step: bool = True
+    """Also replay the env's torch work around the physics as CUDA graphs (hiercpg.sim.TorchGraph; CUDA only;
+    tests/test_torch_graph.py compares it with the eager step on the GPU)."""
 
 
 class Simulation:

@@ -26,8 +26,11 @@ class CourseCfg:
     """Total course length [m]: more than 20 s at 2 m/s, so no robot runs out of terrain."""
     start_length: float = 1.24
     """Flat start zone before the first feature [m] (a multiple of column_length)."""
-    num_steps: int = 10
-    """Stairs per staircase."""
+    num_steps: int = 5
+    """Steps per flight; a stairs course is flight after flight, each followed by a landing."""
+    landing_columns: int = 4
+    """Flat columns between two flights (4 x 0.31 = 1.24 m, the paper course's landing): over half of
+    a stairs course is steps, where one flight and a plateau gave the steps ~3 % of the samples."""
     step_height: tuple[float, float] = (0.05, 0.18)
     """Stair riser height from level 0 to the top level [m]."""
     platform_height: tuple[float, float] = (0.05, 0.50)
@@ -65,15 +68,14 @@ def make_course(kind: str, difficulty: float, cfg: CourseCfg, rng: np.random.Gen
 
     x = 0.0
     if kind in ("stairs_up", "stairs_down"):
-        rise = _lerp(cfg.step_height, difficulty)
-        top = cfg.num_steps * rise
-        sign = 1.0 if kind == "stairs_up" else -1.0
-        height = 0.0 if sign > 0 else top
+        rise = _lerp(cfg.step_height, difficulty) * (1.0 if kind == "stairs_up" else -1.0)
+        height = 0.0
         x = flat_until(x, cfg.start_length, height)
-        for _ in range(cfg.num_steps):
-            height += sign * rise
-            x = flat_until(x, x + length, height)
-        flat_until(x, cfg.course_length, height)
+        while x < cfg.course_length:
+            for _ in range(cfg.num_steps):
+                height += rise
+                x = flat_until(x, x + length, height)
+            x = flat_until(x, x + cfg.landing_columns * length, height)
     elif kind == "platforms":
         obstacle = _lerp(cfg.platform_height, difficulty)
         x = flat_until(x, cfg.start_length, 0.0)

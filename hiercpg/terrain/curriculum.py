@@ -167,6 +167,25 @@ class CurriculumTerrain:
             mask.view(-1, 1, 1), self._courses_of(self.types, self.levels, self.variants), self.columns
         )
 
+    def training_state(self) -> dict[str, torch.Tensor]:
+        """The curriculum's progress: each env's type and level."""
+        return {"types": self.types, "levels": self.levels}
+
+    def load_training_state(self, state: dict[str, torch.Tensor]) -> None:
+        """Restore levels saved by training_state(). With the same env count each env gets its own level
+        back; otherwise each env draws a level from the saved envs of its terrain type."""
+        types, levels = state["types"].to(self.device), state["levels"].to(self.device)
+        if levels.shape[0] == self.num_envs and torch.equal(types, self.types):
+            self.levels[:] = levels
+        else:
+            for t in range(int(self.types.max()) + 1):
+                saved, mine = levels[types == t], self.types == t
+                if saved.numel():
+                    draw = torch.randint(0, saved.numel(), (int(mine.sum()),), device=self.device)
+                    self.levels[mine] = saved[draw]
+        self.levels.clamp_(0, self.cfg.num_levels - 1)
+        self.columns[:] = self._courses_of(self.types, self.levels, self.variants)
+
     def log(self) -> dict[str, torch.Tensor]:
         """Mean level per type (device tensors)."""
         levels = self.levels.float()

@@ -57,3 +57,9 @@ class FlatTerrain:
 
     def log(self) -> dict[str, torch.Tensor]:
         return {}
+
+    def training_state(self) -> dict[str, torch.Tensor]:
+        return {}
+
+    def load_training_state(self, state: dict[str, torch.Tensor]) -> None:
+        """Flat ground keeps no state."""
