@@ -55,6 +55,10 @@ def _play(args) -> dict:
     from hiercpg.sim import resolve_device
 
     task = get_task(args.task)
+    if args.video is not None:
+        from hiercpg.video import require_video_support
+
+        require_video_support()
     path = resolve_policy_path(task.name, args.load_run, args.checkpoint)
     device = resolve_device(args.device)
     env = task.env_class(eval_env_cfg(task.make_env_cfg(), args.num_envs, args.vx, args.duration), device)

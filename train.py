@@ -46,6 +46,10 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     from hiercpg.sim import resolve_device
 
     task = get_task(args.task)
+    if args.video:
+        from hiercpg.video import require_video_support
+
+        require_video_support()
     env_cfg, train_cfg = task.make_env_cfg(), task.make_train_cfg()
     rank = rank_setup(args.distributed, args.device, train_cfg.seed if args.seed is None else args.seed)
     if args.distributed:

@@ -16,6 +16,16 @@ import numpy as np
 TILE_WIDTH, TILE_HEIGHT = 320, 240
 
 
+def require_video_support() -> None:
+    """Raise UsageError (one line, before any env or run folder exists) when PyAV is not installed."""
+    import importlib.util
+
+    from hiercpg.cli import UsageError
+
+    if importlib.util.find_spec("av") is None:
+        raise UsageError("--video needs PyAV: pip install -e '.[video]'")
+
+
 def _encoder() -> str:
     import av
 

@@ -72,3 +72,23 @@ def test_find_checkpoint_picks_newest_run_and_highest_model(tmp_path: Path) -> N
     assert find_checkpoint(tmp_path, "2026-01-01_00-00-00", None).name == "model_50.pt"
     with pytest.raises(CheckpointError, match=r"no model_7\.pt"):
         find_checkpoint(tmp_path, None, 7)
+
+
+def test_resume_skips_newer_runs_without_checkpoints(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    (tmp_path / "2026-01-01_00-00-00").mkdir()
+    (tmp_path / "2026-01-01_00-00-00" / "model_30.pt").touch()
+    (tmp_path / "2026-03-01_00-00-00").mkdir()  # an interrupted start: config.json only
+    (tmp_path / "2026-03-01_00-00-00" / "config.json").touch()
+    assert find_checkpoint(tmp_path, None, None).parent.name == "2026-01-01_00-00-00"
+    assert "newest run with a checkpoint is 2026-01-01_00-00-00" in capsys.readouterr().out
+    with pytest.raises(CheckpointError, match="holds no model"):
+        find_checkpoint(tmp_path, "2026-03-01_00-00-00", None)
+
+
+def test_a_truncated_checkpoint_is_one_short_line(tmp_path: Path) -> None:
+    path = tmp_path / "model_1.pt"
+    torch.save({"actor_state_dict": {"w": torch.zeros(1000, 100)}}, path)
+    path.write_bytes(path.read_bytes()[:5000])
+    with pytest.raises(CheckpointError, match="truncated or not a torch file") as error:
+        load_safe(path)
+    assert len(str(error.value)) < 300 and "\n" not in str(error.value)

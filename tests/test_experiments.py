@@ -67,7 +67,9 @@ def test_success_needs_the_end_and_no_fall() -> None:
         ("[]", "non-empty JSON list"),
         ('[{"type": "ramp", "length": 1}]', "type must be one of"),
         ('[{"type": "gap"}]', "needs numeric width"),
-        ('[{"type": "stairs_up", "step_height": 0.1, "step_width": 0.25, "steps": 3}]', "step_width must be 0.31"),
+        ('[{"type": "box", "height": 0.2, "length": 1, "hieght": 0.3}]', "unknown key(s) 'hieght'"),
+        ('[{"type": "gap", "widht": 0.2}]', "unknown key(s) 'widht'; a gap segment takes width"),
+        ('[{"type": "stairs_up", "step_height": 0.1, "step_width": 0.1, "steps": 3}]', "at least 0.155 m"),
     ],
 )
 def test_bad_course_files_are_one_line_errors(tmp_path: Path, content: str, message: str) -> None:

@@ -59,28 +59,28 @@ def test_platform_heights_and_uneven_amplitude() -> None:
         assert np.allclose(columns[:4, 1], columns[0, 1])
 
 
-def test_heights_agree_with_mujoco_ray_casts() -> None:
-    cfg = dataclasses.replace(CurriculumTerrainCfg(), max_init_level=9)
-    terrain = cfg.make(5, "cpu")  # one env per type
+def assert_heights_match_ray_casts(terrain, num_envs: int, base_x: list[float], seed: int) -> None:
+    """For env k with its robot at base_x[k]: place the box pool, then compare heights() at random points
+    around it with MuJoCo ray casts onto the placed boxes."""
     spec = mujoco.MjSpec.from_file(str(A1_XML))
     terrain.add_to_spec(spec)
     model = spec.compile()
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)  # box orientations; positions come from place_boxes below
-    ids = [model.geom(f"terrain_box_{k}").id for k in range(2 * cfg.window_columns)]
-    geom_xpos = torch.zeros(5, model.ngeom, 3)
+    ids = [model.geom(f"terrain_box_{k}").id for k in range(2 * terrain.cfg.window_columns)]
+    geom_xpos = torch.zeros(num_envs, model.ngeom, 3)
     terrain.bind(model, geom_xpos)
-    rng = np.random.default_rng(1)
+    rng = np.random.default_rng(seed)
     robot_group = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # rays see group 0 (terrain) only
-    for env in range(5):
-        base_x = rng.uniform(0.5, 6.0)
-        base = torch.tensor([[base_x, 0.0, 1.0]]).expand(5, 3).contiguous()
+    for env in range(num_envs):
+        base = torch.tensor([[base_x[env], 0.0, 1.0]]).expand(num_envs, 3).contiguous()
         terrain.place_boxes(base)
         data.geom_xpos[ids] = geom_xpos[env, ids].numpy()
         points = torch.tensor(
-            np.column_stack([base_x + rng.uniform(-0.5, 1.5, 60), rng.uniform(-1.0, 1.0, 60)]), dtype=torch.float32
+            np.column_stack([base_x[env] + rng.uniform(-0.5, 1.5, 60), rng.uniform(-1.0, 1.0, 60)]),
+            dtype=torch.float32,
         )
-        expected = terrain.heights(points.unsqueeze(0).expand(5, -1, -1))[env].numpy()
+        expected = terrain.heights(points.unsqueeze(0).expand(num_envs, -1, -1))[env].numpy()
         geomid = np.zeros(1, dtype=np.int32)
         for (x, y), h in zip(points.numpy(), expected, strict=True):
             dist = mujoco.mj_ray(
@@ -89,7 +89,13 @@ def test_heights_agree_with_mujoco_ray_casts() -> None:
             if dist < 0:  # nothing below: a gap or beyond the walkway, reported as a pit
                 assert h < terrain.columns[env, :, 1:].max().item()
             else:
-                assert 5.0 - dist == pytest.approx(h, abs=1e-4), (TERRAIN_TYPES[env], x, y)
+                assert 5.0 - dist == pytest.approx(h, abs=1e-4), (env, x, y)
+
+
+def test_heights_agree_with_mujoco_ray_casts() -> None:
+    cfg = dataclasses.replace(CurriculumTerrainCfg(), max_init_level=9)
+    rng = np.random.default_rng(1)
+    assert_heights_match_ray_casts(cfg.make(5, "cpu"), 5, list(rng.uniform(0.5, 6.0, 5)), seed=1)  # env per type
 
 
 def test_curriculum_promotes_demotes_and_wraps() -> None:
@@ -114,3 +120,33 @@ def test_initial_levels_are_capped() -> None:
     terrain = dataclasses.replace(CurriculumTerrainCfg(), max_init_level=2).make(200, "cpu")
     assert terrain.levels.max() <= 2 and terrain.levels.min() >= 0
     assert set(terrain.types.tolist()) == set(range(len(TERRAIN_TYPES)))
+
+
+@pytest.mark.parametrize("width", [0.2, 0.31, 0.45, 0.7])
+def test_course_stairs_take_any_tread_width(width: float) -> None:
+    from hiercpg.terrain.courses import course_from_segments
+
+    segments = [
+        {"type": "flat", "length": 1.24},
+        {"type": "stairs_up", "step_height": 0.1, "step_width": width, "steps": 3},
+        {"type": "flat", "length": 1.24},
+        {"type": "stairs_down", "step_height": 0.1, "step_width": width, "steps": 3},
+        {"type": "flat", "length": 1.24},
+    ]
+    columns, spans = course_from_segments(segments, 0.31, np.random.default_rng(0))
+    assert np.all(np.diff(columns[:, 0]) > 0)  # sorted, as the height query needs
+    cfg = CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)
+    terrain = cfg.make(1, "cpu")
+    up, down = spans[1], spans[3]
+    assert up[2] - up[1] == pytest.approx(3 * width) and down[2] - down[1] == pytest.approx(3 * width)
+    # The middle of every tread has its step's height; just before and after a riser, the two heights.
+    xs, expected = [], []
+    for k in range(3):
+        xs += [up[1] + (k + 0.5) * width, down[1] + (k + 0.5) * width]
+        expected += [0.1 * (k + 1), 0.3 - 0.1 * (k + 1)]
+    xs += [up[1] - 0.01, up[1] + 0.01, down[1] + width - 0.01, down[1] + width + 0.01]
+    expected += [0.0, 0.1, 0.2, 0.1]
+    points = torch.tensor([[[x, 0.3] for x in xs]], dtype=torch.float32)
+    assert torch.allclose(terrain.heights(points)[0], torch.tensor(expected), atol=1e-5)
+    assert_heights_match_ray_casts(terrain, 1, [up[1] - 0.3], seed=2)
+    assert_heights_match_ray_casts(cfg.make(1, "cpu"), 1, [down[1] - 0.3], seed=3)

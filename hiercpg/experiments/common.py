@@ -30,8 +30,26 @@ def experiment_parser(prog: str, description: str | None) -> ArgumentParser:
     parser.add_argument("--spinal_checkpoint", help="the spinal actor it was trained with (default: committed)")
     parser.add_argument("--device", default=None)
     parser.add_argument("--json", action="store_true", help="one JSON object per row")
-    parser.add_argument("--out", type=Path, default=Path("docs/experiments"), help="folder for CSVs and figures")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the start positions and terrain draws")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for CSVs and figures (default: a new logs/experiments/<experiment>/<date>_<time>/)",
+    )
     return parser
+
+
+def parse_experiment_args(parser: ArgumentParser, argv: list[str] | None, experiment: str):
+    """Parse, seed torch, and pick the output folder: --out, else a fresh run folder under logs/ (the
+    committed results in docs/ are only rewritten when --out names them)."""
+    from hiercpg import LOGS_DIR
+    from hiercpg.rl.runner import new_run_dir
+
+    args = parser.parse_args(argv)
+    torch.manual_seed(args.seed)
+    args.out = args.out if args.out is not None else new_run_dir(LOGS_DIR / "experiments" / experiment)
+    return args
 
 
 def course_env_cfg(columns: np.ndarray) -> DescendingEnvCfg:
@@ -135,3 +153,11 @@ def write_csv(path: Path, rows: list[dict]) -> None:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
+    print(f"wrote {path}", flush=True)
+
+
+def save_figure(fig, path: Path) -> None:
+    """Write a matplotlib figure and say where."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}", flush=True)

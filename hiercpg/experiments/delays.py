@@ -26,6 +26,8 @@ from hiercpg.experiments.common import (
     experiment_parser,
     hierarchy_env,
     outcome,
+    parse_experiment_args,
+    save_figure,
     walk_course,
     write_csv,
 )
@@ -137,7 +139,7 @@ def plot(rows: list[dict], delays_ms: list[int], path: Path) -> None:
             ax.set_title(f"{terrain}: {policy} policy delayed", fontsize=8)
     fig.supxlabel("delay [ms] / share of the gait cycle", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -146,7 +148,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--terrains", nargs="+", default=list(TERRAINS), choices=list(TERRAINS))
     parser.add_argument("--trials", type=positive_int, default=5)
     parser.add_argument("--vx", type=float, default=0.9)
-    args = parser.parse_args(argv)
+    args = parse_experiment_args(parser, argv, "delays")
     if any(d <= 0 or d % 10 for d in args.delays_ms):
         fail("--delays_ms must be positive multiples of the 10 ms policy step")
     from hiercpg.sim import resolve_device

@@ -20,7 +20,15 @@ import torch
 
 from hiercpg.cli import UsageError, fail, positive_int, print_row
 from hiercpg.envs.descending_env import DescendingEnvCfg
-from hiercpg.experiments.common import FootTrace, descending_policy, experiment_parser, hierarchy_env, write_csv
+from hiercpg.experiments.common import (
+    FootTrace,
+    descending_policy,
+    experiment_parser,
+    hierarchy_env,
+    parse_experiment_args,
+    save_figure,
+    write_csv,
+)
 from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.rl.policy import act
 from hiercpg.terrain import FlatTerrainCfg
@@ -101,14 +109,14 @@ def plot(velocities: dict[float, list[dict]], foot: list[dict], foot_vx: float, 
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s] (shaded: descending policy off)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = experiment_parser("python -m hiercpg.experiments.flat_ablation", __doc__)
     parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0])
     parser.add_argument("--num_envs", type=positive_int, default=20)
-    args = parser.parse_args(argv)
+    args = parse_experiment_args(parser, argv, "flat_ablation")
     from hiercpg.sim import resolve_device
 
     try:

@@ -28,6 +28,8 @@ from hiercpg.experiments.common import (
     experiment_parser,
     hierarchy_env,
     outcome,
+    parse_experiment_args,
+    save_figure,
     walk_course,
     write_csv,
 )
@@ -130,7 +132,7 @@ def plot(
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"rough course at {vx} m/s (shaded: stairs up/down, high obstacle, gaps, uneven)", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -139,7 +141,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--course", type=Path, default=DEFAULT_COURSE)
     parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 0.9, 1.5, 2.0])
     parser.add_argument("--trials", type=positive_int, default=10)
-    args = parser.parse_args(argv)
+    args = parse_experiment_args(parser, argv, "rough_course")
     from hiercpg.sim import resolve_device
 
     try:

@@ -38,8 +38,11 @@ def load_tensors(path: str | Path, map_location: str = "cpu") -> object:
     except pickle.UnpicklingError as error:
         first_line = str(error).strip().splitlines()[0] if str(error).strip() else "unsafe content"
         raise CheckpointError(f"refusing to load '{path}': not a plain-tensor checkpoint ({first_line})") from None
-    except Exception as error:  # corrupt zip, truncated file, wrong format
-        raise CheckpointError(f"cannot read checkpoint '{path}': {type(error).__name__}: {error}") from None
+    except Exception as error:  # corrupt zip, truncated file, wrong format: the first line, shortened
+        reason = (str(error).strip().splitlines() or [""])[0][:160]
+        raise CheckpointError(
+            f"cannot read checkpoint '{path}' (truncated or not a torch file): {type(error).__name__}: {reason}"
+        ) from None
 
 
 def load_safe(path: str | Path, map_location: str = "cpu") -> dict:
@@ -85,7 +88,13 @@ def find_checkpoint(log_root: Path, load_run: str | None, checkpoint: int | None
     if not runs:
         raise CheckpointError(f"no runs under '{log_root}' to resume from")
     if load_run in (None, "-1"):
-        run = runs[-1]
+        # The newest run that holds a checkpoint: an interrupted start leaves a folder with config.json only.
+        with_models = [r for r in runs if any(_MODEL_RE.match(p.name) for p in r.iterdir())]
+        if not with_models:
+            raise CheckpointError(f"no run under '{log_root}' holds a model_<N>.pt checkpoint")
+        run = with_models[-1]
+        if run != runs[-1]:
+            print(f"hiercpg: the newest run with a checkpoint is {run.name} (newer folders hold none)", flush=True)
     else:
         run = log_root / load_run
         if not run.is_dir():

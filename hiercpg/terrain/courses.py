@@ -133,7 +133,8 @@ def course_from_segments(
 ) -> tuple[np.ndarray, list[tuple[str, float, float]]]:
     """Columns (C, 3) of a course given as segments, and each segment's (type, x_start, x_end) [m].
 
-    Lengths are rounded up to whole columns; stair treads must be one column long; gaps may be any width.
+    Lengths are rounded up to whole columns; stair treads and gaps may be any width (treads from half a
+    column up).
     """
     starts: list[float] = []
     tops: list[tuple[float, float]] = []
@@ -147,10 +148,34 @@ def course_from_segments(
             tops.append((top, top))
             x += column_length
 
+    def tread(width: float, top: float, end_anchored: bool) -> None:
+        """One stair tread of any width, from boxes one column long: the boxes of a wide tread overlap, and
+        the box of a narrow one reaches under the higher neighbouring tread (the next one going up, the
+        previous one going down), where the union of the boxes is still the staircase (heights() takes the
+        top of the overlapping boxes). Next to a gap a narrow tread would reach into it: keep stairs
+        between ground segments."""
+        nonlocal x
+        end = x + width
+        if width < column_length:
+            box_starts = [end - column_length if end_anchored else x]
+        else:
+            count = math.ceil(width / column_length - 1e-9)
+            box_starts = [min(x + k * column_length, end - column_length) for k in range(count)]
+        for box_start in box_starts:
+            starts.append(box_start)
+            tops.append((top, top))
+        x = end
+
     for index, segment in enumerate(segments):
         kind = segment.get("type") if isinstance(segment, dict) else None
         if kind not in SEGMENT_FIELDS:
             raise ValueError(f"course segment {index}: type must be one of {', '.join(SEGMENT_FIELDS)} (got {kind!r})")
+        unknown = sorted(set(segment) - {"type", *SEGMENT_FIELDS[kind]})
+        if unknown:
+            raise ValueError(
+                f"course segment {index} ({kind}): unknown key(s) {', '.join(map(repr, unknown))}; "
+                f"a {kind} segment takes {', '.join(SEGMENT_FIELDS[kind])}"
+            )
         missing = [f for f in SEGMENT_FIELDS[kind] if not isinstance(segment.get(f), int | float)]
         if missing:
             raise ValueError(f"course segment {index} ({kind}) needs numeric {', '.join(missing)}")
@@ -160,12 +185,13 @@ def course_from_segments(
         if kind == "flat":
             columns(math.ceil(segment["length"] / column_length - 1e-9), height)
         elif kind in ("stairs_up", "stairs_down"):
-            if abs(segment["step_width"] - column_length) > 1e-6:
-                raise ValueError(f"course segment {index}: step_width must be {column_length} m (one box column)")
+            width = segment["step_width"]
+            if width < column_length / 2:
+                raise ValueError(f"course segment {index}: step_width must be at least {column_length / 2:g} m")
             sign = 1.0 if kind == "stairs_up" else -1.0
             for _ in range(int(segment["steps"])):
                 height += sign * segment["step_height"]
-                columns(1, height)
+                tread(width, height, end_anchored=sign < 0)
         elif kind == "box":
             columns(math.ceil(segment["length"] / column_length - 1e-9), height + segment["height"])
         elif kind == "gap":

@@ -122,16 +122,25 @@ class CurriculumTerrain:
         return torch.searchsorted(starts, x.contiguous(), right=True) - 1
 
     def heights(self, points_xy: torch.Tensor) -> torch.Tensor:
-        """Terrain height under world-frame points of each env: (N, P, 2) -> (N, P), or (N, 2) -> (N,)."""
+        """Terrain height under world-frame points of each env: (N, P, 2) -> (N, P), or (N, 2) -> (N,).
+
+        The top of the column a point falls in, or of the column before it where that one overlaps it and
+        is higher (course stairs with treads other than one column); a pit where no box is.
+        """
         single = points_xy.dim() == 2
         points = points_xy.unsqueeze(1) if single else points_xy
         x, y = points[..., 0], points[..., 1]
         index = self._column_index(x).clamp(min=0)
+        on_walkway = y.abs() < self.cfg.half_width
+        heights = torch.full_like(x, -torch.inf)
+        for candidate in (index, (index - 1).clamp(min=0)):
+            column = torch.gather(self.columns, 1, candidate.unsqueeze(-1).expand(*candidate.shape, 3))
+            top = torch.where(y >= 0.0, column[..., 1], column[..., 2])
+            inside = (x >= column[..., 0]) & (x < column[..., 0] + self.cfg.courses.column_length) & on_walkway
+            heights = torch.maximum(heights, torch.where(inside, top, -torch.inf))
         column = torch.gather(self.columns, 1, index.unsqueeze(-1).expand(*index.shape, 3))
-        top = torch.where(y >= 0.0, column[..., 1], column[..., 2])
-        inside = (x >= column[..., 0]) & (x < column[..., 0] + self.cfg.courses.column_length)
-        inside &= y.abs() < self.cfg.half_width
-        heights = torch.where(inside, top, torch.maximum(column[..., 1], column[..., 2]) - self.cfg.pit_depth)
+        pit = torch.maximum(column[..., 1], column[..., 2]) - self.cfg.pit_depth
+        heights = torch.where(torch.isfinite(heights), heights, pit)
         return heights.squeeze(1) if single else heights
 
     def place_boxes(self, base_pos_w: torch.Tensor) -> None:
