@@ -110,6 +110,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
             f"graph={'on' if env.sim.uses_graph else 'off'})",
             flush=True,
         )
+    learn_started = time.time()
     try:
         with _interrupt_on_sigterm():
             runner.learn(num_learning_iterations=max_iterations, init_at_random_ep_len=True)
@@ -119,9 +120,31 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         path = run_dir / f"model_{runner.current_learning_iteration}.pt"
         runner.save(str(path))
         print(f"hiercpg: interrupted; saved {path} (resume with --resume --load_run {run_dir.name})", flush=True)
+    if run_dir is not None:
+        _print_summary(runner, env, task.name, run_dir, time.time() - learn_started)
     if env.recorder is not None:
         env.recorder.close()
     return run_dir
+
+
+def _print_summary(runner, env, task: str, run_dir: Path, seconds: float) -> None:
+    """What the run produced, and how to watch it."""
+    import statistics
+
+    models = sorted(run_dir.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    print(f"hiercpg: trained to iteration {runner.current_learning_iteration} in {seconds / 60:.1f} min", flush=True)
+    if models:
+        print(f"hiercpg: final checkpoint {models[-1]}", flush=True)
+    rewards, lengths = runner.logger.rewbuffer, runner.logger.lenbuffer
+    if rewards:
+        fall = env.last_episode_log.get("Episode_Termination/fall")
+        falls = f", {100 * float(fall):.0f} % of the last episodes ended in a fall" if fall is not None else ""
+        print(
+            f"hiercpg: last {len(rewards)} episodes: mean reward {statistics.mean(rewards):.2f}, "
+            f"mean length {statistics.mean(lengths) * env.dt:.1f} s{falls}",
+            flush=True,
+        )
+    print(f"hiercpg: watch it: python play.py --task {task} --load_run {run_dir.name} [--video]", flush=True)
 
 
 @contextlib.contextmanager

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 
 import torch
 
-from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int
+from hiercpg import committed_policy
+from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int, print_row
 from hiercpg.envs.config import CommandCfg, EnvCfg
 from hiercpg.rl.checkpoints import CheckpointError
 
@@ -68,14 +68,15 @@ def evaluate_speed(env, policy, duration: float, warmup: float) -> dict:
 def main(argv: list[str] | None = None) -> list[dict]:
     """Print one line (or JSON object) per commanded speed; returns the rows."""
     parser = ArgumentParser(prog="python -m hiercpg.eval", description=__doc__)
-    parser.add_argument("--task", default="a1_spinal")
-    parser.add_argument("--checkpoint", required=True, help="training checkpoint or exported actor (.pt)")
-    parser.add_argument("--num_envs", type=positive_int, default=100)
+    parser.add_argument("--task", default="a1_spinal", help="registered task name")
+    parser.add_argument("--checkpoint", help="training checkpoint or exported actor (default: the committed policy)")
+    parser.add_argument("--num_envs", type=positive_int, default=100, help="robots per speed")
     parser.add_argument("--duration", type=float, default=20.0, help="seconds per speed")
     parser.add_argument("--warmup", type=float, default=2.0, help="seconds before velocity is measured")
-    parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0])
-    parser.add_argument("--device", default=None)
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0], help="commanded speeds [m/s]")
+    parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
+    parser.add_argument("--json", action="store_true", help="one JSON object per row")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the starts and observation noise")
     args = parser.parse_args(argv)
     if not 0 <= args.warmup < args.duration:
         fail(f"--warmup ({args.warmup}) must be in [0, --duration ({args.duration}))")
@@ -92,22 +93,22 @@ def _evaluate(args) -> list[dict]:
 
     task = get_task(args.task)
     device = resolve_device(args.device)
+    checkpoint = args.checkpoint or str(committed_policy(task.name))
+    torch.manual_seed(args.seed)
     rows = []
     actor = None
     for vx in args.vx:
         cfg = eval_env_cfg(task.make_env_cfg(), args.num_envs, vx, args.duration)
         env = task.env_class(cfg, device)
-        actor = actor or task_policy(task, env, args.checkpoint, device)
+        actor = actor or task_policy(task, env, checkpoint, device)
         row = evaluate_speed(env, functools.partial(act, actor), args.duration, args.warmup)
-        rows.append(row)
-        if args.json:
-            print(json.dumps(row), flush=True)
-        else:
-            print(
-                f"vx={row['vx']:.2f} m/s  mean_vx={row['mean_vx']:.3f}  |v-v_cmd|={row['abs_err']:.3f}  "
-                f"falls={row['falls']}/{row['num_envs']}",
-                flush=True,
-            )
+        rows.append({**row, "seed": args.seed})
+        print_row(
+            rows[-1],
+            args.json,
+            f"vx={row['vx']:.2f} m/s  mean_vx={row['mean_vx']:.3f}  |v-v_cmd|={row['abs_err']:.3f}  "
+            f"falls={row['falls']}/{row['num_envs']}",
+        )
     return rows
 
 

@@ -100,6 +100,8 @@ class LeggedEnv(VecEnv):
         self.total_steps = 0
         self.recorder = None
         """Optional hiercpg.video.EnvRecorder, called after every step."""
+        self.last_episode_log: dict[str, torch.Tensor] = {}
+        """The step log of the last step in which episodes ended (for end-of-run summaries)."""
         self._scan_points_b = None
         if cfg.height_scan is not None:
             grid = torch.cartesian_prod(torch.tensor(cfg.height_scan.x), torch.tensor(cfg.height_scan.y))
@@ -175,6 +177,8 @@ class LeggedEnv(VecEnv):
         count, overflow_bits = out.host_scalars.long().tolist()
         values = out.log_values.clone()  # graph outputs are rewritten next step; the runner keeps these
         log = {name: values[i] for i, name in enumerate(out.log_names) if count > 0 or not name.startswith("Episode")}
+        if count > 0:
+            self.last_episode_log = log
         if overflow_bits:
             self._warn_overflow(overflow_bits)
         self.extras = {"time_outs": out.time_outs.clone(), "log": log}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,7 @@ def experiment_parser(prog: str, description: str | None) -> ArgumentParser:
         help="the descending policy, checkpoint or actor file (default: the committed one)",
     )
     parser.add_argument("--spinal_checkpoint", help="the spinal actor it was trained with (default: committed)")
-    parser.add_argument("--device", default=None)
+    parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
     parser.add_argument("--json", action="store_true", help="one JSON object per row")
     parser.add_argument("--seed", type=int, default=0, help="seed of the start positions and terrain draws")
     parser.add_argument(
@@ -153,11 +154,11 @@ def write_csv(path: Path, rows: list[dict]) -> None:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    print(f"wrote {path}", flush=True)
+    print(f"wrote {path}", file=sys.stderr, flush=True)  # stderr: stdout stays one JSON object per row
 
 
 def save_figure(fig, path: Path) -> None:
     """Write a matplotlib figure and say where."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    print(f"wrote {path}", flush=True)
+    print(f"wrote {path}", file=sys.stderr, flush=True)

@@ -144,10 +144,12 @@ def plot(rows: list[dict], delays_ms: list[int], path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = experiment_parser("python -m hiercpg.experiments.delays", __doc__)
-    parser.add_argument("--delays_ms", type=int, nargs="+", default=[10, 30, 50, 90, 170, 250, 330])
-    parser.add_argument("--terrains", nargs="+", default=list(TERRAINS), choices=list(TERRAINS))
-    parser.add_argument("--trials", type=positive_int, default=5)
-    parser.add_argument("--vx", type=float, default=0.9)
+    parser.add_argument(
+        "--delays_ms", type=int, nargs="+", default=[10, 30, 50, 90, 170, 250, 330], help="delays (multiples of 10 ms)"
+    )
+    parser.add_argument("--terrains", nargs="+", default=list(TERRAINS), choices=list(TERRAINS), help="terrains")
+    parser.add_argument("--trials", type=positive_int, default=5, help="robots per cell")
+    parser.add_argument("--vx", type=float, default=0.9, help="commanded speed [m/s]")
     args = parse_experiment_args(parser, argv, "delays")
     if any(d <= 0 or d % 10 for d in args.delays_ms):
         fail("--delays_ms must be positive multiples of the 10 ms policy step")

@@ -114,8 +114,8 @@ def plot(velocities: dict[float, list[dict]], foot: list[dict], foot_vx: float, 
 
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = experiment_parser("python -m hiercpg.experiments.flat_ablation", __doc__)
-    parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0])
-    parser.add_argument("--num_envs", type=positive_int, default=20)
+    parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0], help="commanded speeds [m/s]")
+    parser.add_argument("--num_envs", type=positive_int, default=20, help="robots per speed")
     args = parse_experiment_args(parser, argv, "flat_ablation")
     from hiercpg.sim import resolve_device
 

@@ -138,9 +138,9 @@ def plot(
 def main(argv: list[str] | None = None) -> list[dict]:
     """Print one line (or JSON object) per speed; write CSVs and the figure under --out."""
     parser = experiment_parser("python -m hiercpg.experiments.rough_course", __doc__)
-    parser.add_argument("--course", type=Path, default=DEFAULT_COURSE)
-    parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 0.9, 1.5, 2.0])
-    parser.add_argument("--trials", type=positive_int, default=10)
+    parser.add_argument("--course", type=Path, default=DEFAULT_COURSE, help="course file (JSON list of segments)")
+    parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 0.9, 1.5, 2.0], help="commanded speeds [m/s]")
+    parser.add_argument("--trials", type=positive_int, default=10, help="robots per speed, each from its own start")
     args = parse_experiment_args(parser, argv, "rough_course")
     from hiercpg.sim import resolve_device
 
