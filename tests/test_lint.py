@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import shutil
+import importlib.util
 import subprocess
+import sys
 
 import pytest
 
@@ -11,8 +12,8 @@ from hiercpg import ROOT_DIR
 
 
 def test_ruff_check_passes() -> None:
-    ruff = shutil.which("ruff")
-    if ruff is None:
+    if importlib.util.find_spec("ruff") is None:
         pytest.fail("ruff is not installed; install the test extra: pip install -e '.[test]'")
-    result = subprocess.run([ruff, "check", str(ROOT_DIR)], capture_output=True, text=True)
+    # The running interpreter's ruff, so the test works in a venv that is not activated.
+    result = subprocess.run([sys.executable, "-m", "ruff", "check", str(ROOT_DIR)], capture_output=True, text=True)
     assert result.returncode == 0, result.stdout[-3000:]

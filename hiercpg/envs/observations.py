@@ -76,10 +76,6 @@ def joint_vel(s: RobotState) -> torch.Tensor:
     return s.joint_vel
 
 
-def height_map(s: RobotState) -> torch.Tensor:
-    return s.height_map
-
-
 def base_height_over_map(s: RobotState) -> torch.Tensor:
     """legged_gym's height scan: trunk height - 0.5 - terrain height, clipped to [-1, 1]."""
     return (s.base_pos_w[:, 2:3] - 0.5 - s.height_map).clamp(-1.0, 1.0)
