@@ -2,8 +2,9 @@
 
 --checkpoint takes a file (a training checkpoint or an exported actor), or with --load_run a model
 number in logs/<task>/<run>/. Without either, the task's committed policy in resources/policies/ is used.
---export also writes the controller (TorchScript, ONNX, weights, metadata) to <checkpoint folder>/exported/;
---video records up to four robots, each followed by its own camera, to an mp4.
+--export also writes the controller (TorchScript, ONNX, weights, metadata) to <run folder>/exported/;
+--video records up to four robots, each followed by its own camera, to an mp4 (default: <run folder>/videos/).
+For a policy outside logs/ (the committed ones), both go to a fresh logs/<task>/exported|videos/<date>_<time>/.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ def main(argv: list[str] | None = None) -> dict:
         const="",
         default=None,
         metavar="FILE",
-        help="record up to 4 robots to an mp4 (default: <checkpoint folder>/videos/play_*.mp4)",
+        help="record up to 4 robots to an mp4 (default: <run folder>/videos/play_*.mp4)",
     )
     parser.set_defaults(num_envs=16)
     args = parser.parse_args(argv)
@@ -69,9 +70,10 @@ def _play(args) -> dict:
 
         export(task.name, path)
     if args.video is not None:
+        from hiercpg.rl.runner import output_dir
         from hiercpg.video import EnvRecorder
 
-        folder = Path(args.video).parent if args.video else path.parent / "videos"
+        folder = Path(args.video).parent if args.video else output_dir(path, task.name, "videos")
         name = Path(args.video).stem if args.video else "play"
         env.recorder = EnvRecorder(env, folder, length_steps=round(args.duration / env.dt), name=name)
     obs = env.get_observations()

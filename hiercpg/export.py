@@ -3,7 +3,8 @@
     python -m hiercpg.export --task a1_spinal --checkpoint logs/a1_spinal/<run>/model_<N>.pt [--out_dir DIR]
     python -m hiercpg.export --task a1_descending --checkpoint <descending model> [--spinal_checkpoint FILE]
 
-writes to DIR (default: <checkpoint folder>/exported/):
+writes to DIR (default: <run folder>/exported/ for a checkpoint under logs/, else a fresh
+logs/<task>/exported/<date>_<time>/):
   controller.pt    TorchScript of CpgController: obs -> (cpg_commands, actions); for a1_descending the
                    whole hierarchy (spinal + descending) in one call
   controller.onnx  the same in ONNX (input "obs", outputs "cpg_commands", "actions")
@@ -50,6 +51,7 @@ def export(
     from hiercpg.eval import task_policy
     from hiercpg.registry import get_task
     from hiercpg.rl.policy import save_actor
+    from hiercpg.rl.runner import output_dir
     from hiercpg.sim import resolve_device
 
     task = get_task(task_name)
@@ -72,7 +74,7 @@ def export(
         offset_map.cpu() if offset_map is not None else None,
     ).eval()
 
-    out_dir = out_dir or checkpoint.parent / "exported"
+    out_dir = out_dir or output_dir(checkpoint, task.name, "exported")
     out_dir.mkdir(parents=True, exist_ok=True)
     torch.jit.script(controller).save(str(out_dir / "controller.pt"))
     _export_onnx(controller, env.num_obs, out_dir / "controller.onnx")

@@ -92,3 +92,19 @@ def test_a_truncated_checkpoint_is_one_short_line(tmp_path: Path) -> None:
     with pytest.raises(CheckpointError, match="truncated or not a torch file") as error:
         load_safe(path)
     assert len(str(error.value)) < 300 and "\n" not in str(error.value)
+
+
+def test_outputs_go_beside_a_run_checkpoint_and_never_into_the_source_tree(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import hiercpg
+    from hiercpg.rl.runner import output_dir
+
+    monkeypatch.setattr(hiercpg, "LOGS_DIR", tmp_path / "logs")
+    run = tmp_path / "logs" / "a1_spinal" / "2026-01-01_00-00-00"
+    run.mkdir(parents=True)
+    assert output_dir(run / "model_5.pt", "a1_spinal", "videos") == run / "videos"
+    committed = hiercpg.committed_policy("a1_spinal")
+    folder = output_dir(committed, "a1_spinal", "exported")
+    assert folder.parent == tmp_path / "logs" / "a1_spinal" / "exported" and folder.is_dir()
+    assert output_dir(committed, "a1_spinal", "exported") != folder  # a fresh folder each time

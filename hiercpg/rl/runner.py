@@ -108,6 +108,18 @@ def new_run_dir(log_root: Path, run_name: str = "") -> Path:
     raise RuntimeError(f"could not create a fresh run folder under {log_root}")
 
 
+def output_dir(checkpoint: Path, task: str, what: str) -> Path:
+    """Where a tool writes what it derives from a checkpoint (videos, exports): beside it when it lies in a
+    run folder under logs/, else (a committed policy, a file elsewhere) in a fresh logs/<task>/<what>/<stamp>/,
+    never into the source tree."""
+    from hiercpg import LOGS_DIR
+
+    checkpoint = checkpoint.resolve()
+    if checkpoint.is_relative_to(LOGS_DIR.resolve()):
+        return checkpoint.parent / what
+    return new_run_dir(LOGS_DIR / task / what)
+
+
 def config_to_jsonable(obj: object) -> object:
     """Dataclass configs (with term functions) as plain JSON data."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
