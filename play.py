@@ -87,7 +87,13 @@ def _play(args) -> dict:
             print(f"t={(step + 1) * env.dt:5.1f} s  vx_cmd={args.vx:.2f}  vx={vx:.3f} m/s  falls={falls}", flush=True)
     if env.recorder is not None:
         env.recorder.close()
-    return {"falls": falls, "vx": env.state.base_lin_vel_b[:, 0].mean().item()}
+    result = {"falls": falls, "vx": env.state.base_lin_vel_b[:, 0].mean().item()}
+    print(
+        f"play: done: {env.num_envs} robots for {args.duration:g} s at vx_cmd={args.vx:.2f} m/s; "
+        f"final mean vx={result['vx']:.3f} m/s; falls={falls}",
+        flush=True,
+    )
+    return result
 
 
 if __name__ == "__main__":
