@@ -108,6 +108,7 @@ def run_terrain(
             "delay_ms": d * round(env.dt * 1000),
             "delay_gait_share": round(d * env.dt / period, 3),
             "success": round(s, 3),
+            "trials": trials,
         }
         for (p, g, d), s in zip(grid, success.tolist(), strict=True)
     ]
@@ -121,24 +122,30 @@ def plot(rows: list[dict], delays_ms: list[int], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     terrains = list(dict.fromkeys(r["terrain"] for r in rows))
-    fig, axes = plt.subplots(len(terrains), 2, figsize=(10, 1.6 * len(terrains) + 1), squeeze=False)
+    trials = rows[0]["trials"] if rows else None
+    fig, axes = plt.subplots(len(terrains), 2, figsize=(11, 1.9 * len(terrains) + 1.2), squeeze=False)
+    image = None
     for i, terrain in enumerate(terrains):
         for j, policy in enumerate(("spinal", "descending")):
             groups = [g for p, g in CONDITIONS if p == policy]
             cell = {(r["group"], r["delay_ms"]): r for r in rows if r["terrain"] == terrain and r["policy"] == policy}
             grid = np.array([[cell[(g, d)]["success"] for d in delays_ms] for g in groups])
             ax = axes[i, j]
-            ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
+            image = ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
             ax.set_yticks(range(len(groups)), groups, fontsize=7)
             shares = [cell[(groups[0], d)]["delay_gait_share"] for d in delays_ms]
             ax.set_xticks(
                 range(len(delays_ms)), [f"{d}\n{s:.0%}" for d, s in zip(delays_ms, shares, strict=True)], fontsize=6
             )
             for (y, x), value in np.ndenumerate(grid):
-                ax.text(x, y, f"{value:.1f}", ha="center", va="center", fontsize=6)
+                ax.text(x, y, f"{value:.1f}", ha="center", va="center", fontsize=8)
             ax.set_title(f"{terrain}: {policy} policy delayed", fontsize=8)
     fig.supxlabel("delay [ms] / share of the gait cycle", fontsize=8)
+    of = f" of {trials} trials" if trials else ""
+    fig.suptitle(f"success share{of} per cell (1.0 = every robot crossed the terrain)", fontsize=9)
     fig.tight_layout()
+    if image is not None:
+        fig.colorbar(image, ax=axes, shrink=0.6, label="success share")
     save_figure(fig, path)
 
 

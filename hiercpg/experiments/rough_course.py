@@ -128,9 +128,16 @@ def plot(
         ax.plot(t, [r[f"{leg}_{axis}_exec"] for r in trace], "g:", lw=1.2, label="executed")
         ax.set_ylabel(f"{leg} {axis} [m]", fontsize=8)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=3)
+    from matplotlib.patches import Patch
+
+    shaded = [k for k in SEGMENT_COLORS if any(kind == k for kind, _, _ in spans)]
+    handles, _ = axes[0].get_legend_handles_labels()
+    keys = [Patch(color=SEGMENT_COLORS[k], alpha=0.2, label=k.replace("_", " ")) for k in shaded]
+    axes[0].legend(handles=handles + keys, fontsize=7, ncol=3 + len(keys), loc="upper left")
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle(f"rough course at {vx} m/s (shaded: stairs up/down, high obstacle, gaps, uneven)", fontsize=9)
+    fig.suptitle(
+        f"rough course at {vx} m/s: foot targets of {', '.join(legs)} (shading: where the trunk was)", fontsize=9
+    )
     fig.tight_layout()
     save_figure(fig, path)
 
