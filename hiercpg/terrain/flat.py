@@ -28,7 +28,21 @@ class FlatTerrain:
         self.env_origins_w = torch.zeros(num_envs, 3, device=device)
 
     def add_to_spec(self, spec: mujoco.MjSpec) -> None:
-        """Add the ground plane (terrain: contype 1, conaffinity 0; robot geoms collide with it only)."""
+        """Add the ground plane (terrain: contype 1, conaffinity 0; robot geoms collide with it only), with a
+        1 m checker texture so that videos show the motion (rendering only: physics ignores materials)."""
+        spec.add_texture(
+            name="floor_grid",
+            type=mujoco.mjtTexture.mjTEXTURE_2D,
+            builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+            width=256,
+            height=256,
+            rgb1=[0.32, 0.42, 0.52],
+            rgb2=[0.27, 0.36, 0.45],
+            mark=mujoco.mjtMark.mjMARK_EDGE,
+            markrgb=[0.55, 0.65, 0.75],
+        )
+        material = spec.add_material(name="floor_grid", texrepeat=[0.5, 0.5], texuniform=True)
+        material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor_grid"
         spec.worldbody.add_geom(
             name="floor",
             type=mujoco.mjtGeom.mjGEOM_PLANE,
@@ -37,7 +51,7 @@ class FlatTerrain:
             conaffinity=0,
             friction=[self.cfg.friction, 0.005, 0.0001],
             group=0,
-            rgba=[0.32, 0.42, 0.52, 1.0],
+            material="floor_grid",
         )
 
     def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor) -> None:
