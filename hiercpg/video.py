@@ -103,7 +103,8 @@ class TiledRenderer:
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.camera.distance, self.camera.azimuth, self.camera.elevation = 1.6, 140.0, -20.0
 
-    def render(self, datas: list[mujoco.MjData]) -> np.ndarray:
+    def render(self, datas: list[mujoco.MjData], labels: list[str] | None = None) -> np.ndarray:
+        """One frame: each MjData in its tile, with its label (if given) in the tile's top-left corner."""
         self.context.make_current()
         grid = np.zeros((self.height, self.width, 3), dtype=np.uint8)
         for k, data in enumerate(datas):
@@ -112,6 +113,15 @@ class TiledRenderer:
                 self.model, data, self.option, self.perturb, self.camera, mujoco.mjtCatBit.mjCAT_ALL, self.scene
             )
             mujoco.mjr_render(self.viewport, self.scene, self.mjr)
+            if labels:
+                mujoco.mjr_overlay(
+                    mujoco.mjtFont.mjFONT_NORMAL,
+                    mujoco.mjtGridPos.mjGRID_TOPLEFT,
+                    self.viewport,
+                    labels[k],
+                    "",
+                    self.mjr,
+                )
             mujoco.mjr_readPixels(self.tile, None, self.viewport, self.mjr)
             row, col = divmod(k, self.columns)
             grid[TILE_HEIGHT * row : TILE_HEIGHT * (row + 1), TILE_WIDTH * col : TILE_WIDTH * (col + 1)] = self.tile[
@@ -169,10 +179,14 @@ class EnvRecorder:
         self.clip: Mp4Writer | None = None
         self.clip_start = 0
         self.written: list[Path] = []
+        self.resets = [0] * len(self.robots)
+        """Episodes of each recorded robot that ended (falls and time-outs) since recording began."""
 
     def after_step(self, env) -> None:
         """every_steps = 0 records one clip from the first step; otherwise a clip starts every every_steps."""
         step = env.total_steps
+        for k, robot in enumerate(self.robots):
+            self.resets[k] += int(env.episode_length_buf[robot] == 0)
         due = not self.written if self.every_steps <= 0 else (step - 1) % self.every_steps == 0
         if self.clip is None and due:
             self.renderer = self.renderer or TiledRenderer(self.model, len(self.robots))
@@ -183,7 +197,7 @@ class EnvRecorder:
             return
         if (step - self.clip_start) % self.stride == 0:
             self.copy_state(env)
-            self.clip.write(self.renderer.render(self.datas))
+            self.clip.write(self.renderer.render(self.datas, self.labels(env)))
         if step - self.clip_start + 1 >= self.length_steps:
             self.finish_clip()
 
@@ -195,6 +209,18 @@ class EnvRecorder:
             data.qpos[:] = qpos[k]
             mujoco.mj_kinematics(self.model, data)
             data.geom_xpos[self.terrain_geoms] = boxes[k]
+
+    def labels(self, env) -> list[str]:
+        """Per tile: commanded and actual forward speed, terrain (type and level) where there is a curriculum,
+        and how many of the robot's episodes ended."""
+        vx_cmd = env.commands[self.robots, 0].tolist()
+        vx = env.state.base_lin_vel_b[self.robots, 0].tolist()
+        terrain = getattr(env.terrain, "describe", None)
+        lines = []
+        for k, robot in enumerate(self.robots):
+            where = f"  {terrain(robot)}" if terrain is not None else ""
+            lines.append(f"vx {vx[k]:.2f}/{vx_cmd[k]:.2f} m/s{where}  resets {self.resets[k]}")
+        return lines
 
     def finish_clip(self) -> None:
         if self.clip is not None:

@@ -195,6 +195,12 @@ class CurriculumTerrain:
         self.levels.clamp_(0, self.cfg.num_levels - 1)
         self.columns[:] = self._courses_of(self.types, self.levels, self.variants)
 
+    def describe(self, env: int) -> str:
+        """A short label of one env's terrain (videos)."""
+        if self.cfg.fixed_course:
+            return "course"
+        return f"{TERRAIN_TYPES[int(self.types[env])]} L{int(self.levels[env])}"
+
     def log(self) -> dict[str, torch.Tensor]:
         """Mean level per type (device tensors)."""
         levels = self.levels.float()
