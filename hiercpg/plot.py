@@ -33,6 +33,8 @@ def main(argv: list[str] | None = None) -> Path:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--tags", nargs="+", default=list(DEFAULT_TAGS))
     parser.add_argument("--title", default="")
+    parser.add_argument("--one_axis", action="store_true", help="all tags on one panel (e.g. the levels per type)")
+    parser.add_argument("--ylim", type=float, nargs=2, metavar=("LOW", "HIGH"), help="y range of every panel")
     args = parser.parse_args(argv)
     for run in args.runs:
         if not run.is_dir():
@@ -46,16 +48,28 @@ def main(argv: list[str] | None = None) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(tags), 1, figsize=(7, 2.2 * len(tags)), sharex=True, squeeze=False)
-    for ax, tag in zip(axes[:, 0], tags, strict=True):
-        for path, run in zip(args.runs, runs, strict=True):
-            if tag in run:
-                steps, values = zip(*run[tag], strict=True)
-                ax.plot(steps, values, linewidth=1.2, label=path.name)
-        ax.set_ylabel(tag.split("/")[-1], fontsize=8)
+    panels = [tags] if args.one_axis else [[tag] for tag in tags]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.2 * len(panels) + 0.6), sharex=True, squeeze=False)
+    for ax, panel in zip(axes[:, 0], panels, strict=True):
+        for tag in panel:
+            for path, run in zip(args.runs, runs, strict=True):
+                if tag in run:
+                    steps, values = zip(*run[tag], strict=True)
+                    name = tag.split("/")[-1]
+                    label = (
+                        f"{name} ({path.name})"
+                        if len(runs) > 1 and args.one_axis
+                        else name
+                        if args.one_axis
+                        else path.name
+                    )
+                    ax.plot(steps, values, linewidth=1.2, label=label)
+        ax.set_ylabel("value" if args.one_axis else panel[0].split("/")[-1], fontsize=8)
+        if args.ylim:
+            ax.set_ylim(*args.ylim)
         ax.grid(alpha=0.3)
-    if len(runs) > 1:
-        axes[0, 0].legend(fontsize=7)
+        if args.one_axis or len(runs) > 1:
+            ax.legend(fontsize=7, loc="best")
     axes[-1, 0].set_xlabel("PPO iteration")
     if args.title:
         fig.suptitle(args.title, fontsize=10)
