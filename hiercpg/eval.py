@@ -117,7 +117,14 @@ def task_policy(task, env, checkpoint: str, device: str):
     from hiercpg.rl.policy import load_actor
 
     return load_actor(
-        checkpoint, env.get_observations(), ["policy"], env.num_actions, task.make_train_cfg(), task.name, device
+        checkpoint,
+        env.get_observations(),
+        ["policy"],
+        env.num_actions,
+        task.make_train_cfg(),
+        task.name,
+        device,
+        env.policy_contract(),
     )
 
 

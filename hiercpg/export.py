@@ -85,7 +85,7 @@ def export(
     write_metadata(out_dir / "metadata.json", _metadata(task.name, env, num_spinal_obs, task.make_train_cfg()))
     if actor_out is not None:
         actor_out.parent.mkdir(parents=True, exist_ok=True)
-        save_actor(actor, actor_out, task.name, env.num_obs, env.num_actions)
+        save_actor(actor, actor_out, task.name, env.num_obs, env.num_actions, env.policy_contract())
     print(f"export: {checkpoint} -> {out_dir} (controller.pt, controller.onnx, weights.pt, metadata.json)")
     return out_dir
 

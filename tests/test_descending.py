@@ -151,3 +151,19 @@ def test_curriculum_levels_survive_a_resume(spinal_file: Path, cpu_device: str, 
     for t in range(5):
         saved = set(env.terrain.levels[env.terrain.types == t].tolist())
         assert set(other.terrain.levels[other.terrain.types == t].tolist()) <= saved
+
+
+def test_a_policy_for_other_offset_ranges_is_refused(spinal_file: Path, cpu_device: str, tmp_path: Path) -> None:
+    from hiercpg.envs.descending_env import OffsetCfg
+    from hiercpg.rl.policy import load_actor
+
+    env = DescendingEnv(descending_cfg(spinal_file), cpu_device)
+    actor = make_actor(env.get_observations(), ["policy"], 8, TrainCfg())
+    save_actor(actor, tmp_path / "desc.pt", "a1_descending", env.num_obs, 8, env.policy_contract())
+    load_actor(tmp_path / "desc.pt", env.get_observations(), ["policy"], 8, TrainCfg(), "a1_descending", "cpu",
+               env.policy_contract())  # fmt: skip
+    other_cfg = dataclasses.replace(descending_cfg(spinal_file), offsets=OffsetCfg(z_range=(-0.1, 0.1)))
+    other = DescendingEnv(other_cfg, cpu_device)
+    with pytest.raises(CheckpointError, match="trained with another action_map"):
+        load_actor(tmp_path / "desc.pt", other.get_observations(), ["policy"], 8, TrainCfg(), "a1_descending", "cpu",
+                   other.policy_contract())  # fmt: skip

@@ -82,10 +82,21 @@ class DescendingEnv(LeggedEnv):
         super().__init__(cfg, device)
         offsets = offset_blocks(cfg.offsets.x_range, cfg.offsets.z_range)
         self.offset_map = ActionMap(offsets, cfg.offsets.action_scale).to(device)
+        spinal_contract = {"action_map": self.spinal_map.describe(), "height_scan": None}
         self.spinal_actor = load_actor(
-            cfg.spinal_checkpoint, self._obs, ["spinal"], 8, spinal_train_cfg or TrainCfg(), "a1_spinal", device
+            cfg.spinal_checkpoint,
+            self._obs,
+            ["spinal"],
+            8,
+            spinal_train_cfg or TrainCfg(),
+            "a1_spinal",
+            device,
+            spinal_contract,
         )
         self.spinal_actor.requires_grad_(False)
+
+    def policy_contract(self) -> dict:
+        return {**super().policy_contract(), "action_map": self.offset_map.describe()}
 
     def _apply_actions(self, actions: torch.Tensor) -> None:
         """The frozen spinal actor sets mu, nu; the learned raw output (N, 8) sets x_off, z_off."""

@@ -366,6 +366,15 @@ class LeggedEnv(VecEnv):
         self._restart_history.fill_(False)
         return torch.where(self._delay_mask, self._delay_buffer.read(self._delay_steps), obs)
 
+    def policy_contract(self) -> dict:
+        """What a policy for this env was trained against beyond the sizes: its action map and height scan.
+        Saved with every checkpoint and actor file; loading a policy with another contract is refused."""
+        scan = self.cfg.height_scan
+        return {
+            "action_map": self.spinal_map.describe(),
+            "height_scan": None if scan is None else {"x": list(scan.x), "y": list(scan.y)},
+        }
+
     def training_state(self) -> dict[str, torch.Tensor]:
         """Env state that training depends on and a resumed run must continue (the terrain levels)."""
         return {f"terrain_{k}": v.clone() for k, v in self.terrain.training_state().items()}

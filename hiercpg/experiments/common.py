@@ -103,7 +103,14 @@ def hierarchy_env(
 def descending_policy(env: DescendingEnv, checkpoint: str | Path, device: str):
     """The trained descending actor, reading the env's 'policy' group."""
     return load_actor(
-        checkpoint, env.get_observations(), ["policy"], env.num_actions, TrainCfg(), "a1_descending", device
+        checkpoint,
+        env.get_observations(),
+        ["policy"],
+        env.num_actions,
+        TrainCfg(),
+        "a1_descending",
+        device,
+        env.policy_contract(),
     )
 
 

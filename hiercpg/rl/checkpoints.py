@@ -70,6 +70,24 @@ def check_compatible(data: dict, path: str | Path, task: str, num_obs: int, num_
         )
 
 
+def check_contract(data: dict, path: str | Path, contract: dict | None) -> None:
+    """Refuse a policy trained for other action ranges or another height scan than the env's (same sizes,
+    other meaning). Files from before contracts were recorded carry none and are taken as they are."""
+    import json
+
+    saved = (data.get("infos") or {}).get("contract")
+    if contract is None or saved is None:
+        return
+    normal = {key: json.loads(json.dumps(value)) for key, value in saved.items()}
+    wanted = json.loads(json.dumps(contract))
+    differs = sorted(key for key in wanted if normal.get(key) != wanted[key])
+    if differs:
+        raise CheckpointError(
+            f"checkpoint '{path}' was trained with another {' and '.join(differs)} than this env's "
+            f"(saved {', '.join(f'{k}={normal.get(k)}' for k in differs)})"[:600]
+        )
+
+
 def checkpoint_from_flags(log_root: Path, load_run: str | None, checkpoint: str | None) -> Path:
     """legged_gym's --load_run/--checkpoint: a checkpoint path as is, else a model number in a run folder."""
     if checkpoint and not checkpoint.lstrip("-").isdigit():

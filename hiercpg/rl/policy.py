@@ -8,7 +8,7 @@ import torch
 from rsl_rl.models import MLPModel
 from tensordict import TensorDict
 
-from hiercpg.rl.checkpoints import check_compatible, load_safe, save_atomic
+from hiercpg.rl.checkpoints import check_compatible, check_contract, load_safe, save_atomic
 from hiercpg.rl.config import TrainCfg
 
 
@@ -36,24 +36,29 @@ def load_actor(
     train_cfg: TrainCfg,
     task: str,
     device: str,
+    contract: dict | None = None,
 ) -> MLPModel:
     """Actor weights (and observation normaliser) from a training checkpoint or an exported actor file.
 
-    The file is loaded with weights_only=True and checked against the task and the sizes first.
+    The file is loaded with weights_only=True and checked against the task and the sizes first, and, where
+    both sides have one, against the env's policy contract (action map, height scan).
     """
     data = load_safe(path, map_location=device)
     num_obs = sum(obs[group].shape[1] for group in obs_groups)
     check_compatible(data, path, task, num_obs, num_actions)
+    check_contract(data, path, contract)
     actor = make_actor(obs, obs_groups, num_actions, train_cfg).to(device)
     actor.load_state_dict(data["actor_state_dict"])
     actor.eval()
     return actor
 
 
-def save_actor(actor: MLPModel, path: str | Path, task: str, num_obs: int, num_actions: int) -> None:
+def save_actor(
+    actor: MLPModel, path: str | Path, task: str, num_obs: int, num_actions: int, contract: dict | None = None
+) -> None:
     """Write only the actor (weights + observation normaliser), a small file for play and phase 2."""
     state = {k: v.detach().cpu() for k, v in actor.state_dict().items()}
-    info = {"task": task, "num_obs": num_obs, "num_actions": num_actions}
+    info = {"task": task, "num_obs": num_obs, "num_actions": num_actions, "contract": contract}
     save_atomic({"actor_state_dict": state, "infos": info}, path)
 
 

@@ -13,7 +13,7 @@ import torch
 from rsl_rl.runners import OnPolicyRunner
 
 from hiercpg.envs.legged_env import LeggedEnv
-from hiercpg.rl.checkpoints import check_compatible, load_safe, save_atomic
+from hiercpg.rl.checkpoints import check_compatible, check_contract, load_safe, save_atomic
 
 
 class Runner(OnPolicyRunner):
@@ -75,6 +75,7 @@ class Runner(OnPolicyRunner):
             "task": self.task,
             "num_obs": self.env.num_obs,
             "num_actions": self.env.num_actions,
+            "contract": self.env.policy_contract(),
             **(infos or {}),
         }
         save_atomic(data, path)
@@ -86,6 +87,7 @@ class Runner(OnPolicyRunner):
         """Resume from a checkpoint of the same task and sizes (iteration, optimizer and normalisers included)."""
         data = load_safe(path, map_location=map_location or self.device)
         check_compatible(data, path, self.task, self.env.num_obs, self.env.num_actions)
+        check_contract(data, path, self.env.policy_contract())
         if self.alg.load(data, load_cfg, strict):
             self.current_learning_iteration = data["iter"] + 1
         if data.get("env_state"):
