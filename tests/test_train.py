@@ -68,7 +68,7 @@ def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--task", "a1_nope"], "unknown task 'a1_nope'; known tasks: a1_descending, a1_spinal"),
+        (["--task", "a1_nope"], "unknown task 'a1_nope'; known tasks: a1_descending, a1_descending_climb, a1_spinal"),
         (["--num_envs", "0"], "must be at least 1"),
         (["--bogus_flag"], "unrecognized arguments: --bogus_flag"),
         (["--resume", "--checkpoint", "/nonexistent/model_5.pt"], "does not exist"),

@@ -53,12 +53,10 @@ class TerminationCfg:
 
 @dataclass(frozen=True)
 class HeightScanCfg:
-    """Terrain heights on a yaw-aligned grid around the trunk (17 x 11 points, 0.05 m apart)."""
+    """Terrain heights on a yaw-aligned grid (17 x 11 points, 0.05 m apart), by default in front of the trunk."""
 
-    x: tuple[float, ...] = tuple(round(0.05 * i - 0.3, 2) for i in range(17))
-    """Forward offsets from the trunk centre [m]: -0.3 .. 0.5, so the hind feet (hips at -0.18 m) see the
-    step they stand on and the front feet (hips at +0.18 m) see 0.3 m ahead of their hips; a grid from
-    0 to 0.8 m left the hind legs climbing blind (an MLP has no memory of what the front feet saw)."""
+    x: tuple[float, ...] = tuple(round(0.05 * i, 2) for i in range(17))
+    """Forward offsets from the trunk centre [m] (the paper: "in front of the robot")."""
     y: tuple[float, ...] = tuple(round(0.05 * (i - 5), 2) for i in range(11))
     """Lateral offsets [m]."""
 

@@ -26,14 +26,11 @@ from hiercpg.terrain import CurriculumTerrainCfg, TerrainCfg
 DESCENDING_REWARDS: tuple[rew.RewardTerm, ...] = (
     *(rew.RewardTerm(t.name, t.function, 0.01) if t.name == "feet_contact_forces" else t for t in SPINAL_REWARDS),
     rew.RewardTerm("feet_stumble", rew.feet_stumble, 1.0),
-    rew.RewardTerm("descending_action", rew.descending_action, 0.5),
+    rew.RewardTerm("descending_action", rew.descending_action, 0.001),
     rew.RewardTerm("feet_vertical_surface", rew.feet_vertical_surface, 1.0),
 )
 """Table I, phase 2: phase 1's terms with the contact-force weight at 0.01 dt, plus stumble, action and
-vertical-surface penalties (the paper gives no weight for the last; 1 dt per foot here). The action
-penalty acts on the unit action (offset / range end) at 0.5 dt, not the paper's 0.001 dt: at 0.001 dt it
-was ~0.01 % of the reward, the policy kept ~3 cm offsets on flat ground and robots fell when it was
-switched off (docs/results.md)."""
+vertical-surface penalties (the paper gives no weight for the last; 1 dt per foot here)."""
 
 DESCENDING_TERMS: tuple[obs.ObsTerm, ...] = (
     *obs.SPINAL_TERMS,
@@ -43,15 +40,14 @@ DESCENDING_TERMS: tuple[obs.ObsTerm, ...] = (
 
 @dataclass(frozen=True)
 class OffsetCfg:
-    """The descending action: foot offsets x_off, z_off of eq. 3-4 (the paper gives no ranges; ours)."""
+    """The descending action: foot offsets x_off, z_off of eq. 3-4 (the paper gives no ranges)."""
 
-    x_range: tuple[float, float] = (-0.12, 0.12)
+    x_range: tuple[float, float] = (-0.1, 0.1)
     """x_off [m]: foothold placement fore and aft."""
-    z_range: tuple[float, float] = (-0.08, 0.20)
-    """z_off [m]: mostly upwards (legs drawn towards the body, feet lifted over risers); the leg
-    reaches only 0.06 m below the nominal stance, so more downward range would be clipped by the IK."""
-    action_scale: float = 0.5
-    """Network output x this, clipped to [-1, 1]: the output reaches the ends of the range at +-2."""
+    z_range: tuple[float, float] = (-0.1, 0.1)
+    """z_off [m]: positive draws the foot towards the body."""
+    action_scale: float = 0.25
+    """Network output x this, clipped to [-1, 1] (phase 1's convention)."""
 
 
 @dataclass(frozen=True)

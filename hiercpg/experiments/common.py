@@ -23,10 +23,10 @@ from hiercpg.terrain import CurriculumTerrainCfg
 def experiment_parser(prog: str, description: str | None) -> ArgumentParser:
     """The flags every experiment takes: the descending policy, its spinal actor, device, --json, --out."""
     parser = ArgumentParser(prog=prog, description=description)
+    parser.add_argument("--task", default="a1_descending", help="the hierarchical task the policy was trained on")
     parser.add_argument(
         "--checkpoint",
-        default=str(committed_policy("a1_descending")),
-        help="the descending policy, checkpoint or actor file (default: the committed one)",
+        help="the descending policy, checkpoint or actor file (default: the task's committed one)",
     )
     parser.add_argument("--spinal_checkpoint", help="the spinal actor it was trained with (default: committed)")
     parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
@@ -45,18 +45,28 @@ def parse_experiment_args(parser: ArgumentParser, argv: list[str] | None, experi
     """Parse, seed torch, and pick the output folder: --out, else a fresh run folder under logs/ (the
     committed results in docs/ are only rewritten when --out names them)."""
     from hiercpg import LOGS_DIR
+    from hiercpg.cli import fail
+    from hiercpg.registry import get_task
     from hiercpg.rl.runner import new_run_dir
 
     args = parser.parse_args(argv)
+    try:
+        task = get_task(args.task)
+    except ValueError as error:
+        fail(str(error))
+    args.base_cfg = task.make_env_cfg()
+    if not isinstance(args.base_cfg, DescendingEnvCfg):
+        fail(f"task '{args.task}' is not a hierarchical (descending) task")
+    args.checkpoint = args.checkpoint or str(committed_policy(task.name))
     torch.manual_seed(args.seed)
     args.out = args.out if args.out is not None else new_run_dir(LOGS_DIR / "experiments" / experiment)
     return args
 
 
-def course_env_cfg(columns: np.ndarray) -> DescendingEnvCfg:
-    """The descending env on one fixed course (no curriculum) for every env."""
+def course_env_cfg(columns: np.ndarray, base: DescendingEnvCfg | None = None) -> DescendingEnvCfg:
+    """The descending env (base: a task's config, default a1_descending's) on one fixed course for every env."""
     terrain = CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)
-    return dataclasses.replace(DescendingEnvCfg(), terrain=terrain)
+    return dataclasses.replace(base or DescendingEnvCfg(), terrain=terrain)
 
 
 def walk_course(

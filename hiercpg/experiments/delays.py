@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from hiercpg.cli import UsageError, fail, positive_int, print_row
+from hiercpg.envs.descending_env import DescendingEnvCfg
 from hiercpg.experiments.common import (
     course_env_cfg,
     descending_policy,
@@ -73,11 +74,18 @@ def course(terrain: str) -> np.ndarray:
 
 
 def run_terrain(
-    terrain: str, checkpoint: str, spinal: str | None, vx: float, delays: list[int], trials: int, device: str
+    terrain: str,
+    checkpoint: str,
+    spinal: str | None,
+    vx: float,
+    delays: list[int],
+    trials: int,
+    device: str,
+    base: DescendingEnvCfg | None = None,
 ) -> tuple[list[dict], float]:
     """All conditions x delays x trials on one terrain; returns rows and the mean gait period [s]."""
     columns = course(terrain)
-    cfg = course_env_cfg(columns)
+    cfg = course_env_cfg(columns, base)
     course_end = cfg.terrain.course_end
     # Row 0 of the grid: no delay (the reference and the gait period); then every condition and delay.
     grid = [("none", "none", 0)] + [(p, g, d) for (p, g), d in itertools.product(CONDITIONS, delays)]
@@ -168,7 +176,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         steps = [d // 10 for d in args.delays_ms]
         for terrain in args.terrains:
             terrain_rows, period = run_terrain(
-                terrain, args.checkpoint, args.spinal_checkpoint, args.vx, steps, args.trials, device
+                terrain, args.checkpoint, args.spinal_checkpoint, args.vx, steps, args.trials, device, args.base_cfg
             )
             rows += terrain_rows
             for row in terrain_rows:

@@ -37,10 +37,16 @@ OFF, ON_AGAIN, DURATION = 5.0, 10.0, 15.0
 
 
 def run_speed(
-    vx: float, num_envs: int, checkpoint: str, spinal: str | None, device: str, trace_foot: bool
+    vx: float,
+    num_envs: int,
+    checkpoint: str,
+    spinal: str | None,
+    device: str,
+    trace_foot: bool,
+    base: DescendingEnvCfg | None = None,
 ) -> tuple[dict, list[dict], list[dict]]:
     """One speed: the summary row, the mean velocity over time, and robot 0's FR foot trace (if asked)."""
-    cfg = dataclasses.replace(DescendingEnvCfg(), terrain=FlatTerrainCfg())
+    cfg = dataclasses.replace(base or DescendingEnvCfg(), terrain=FlatTerrainCfg())
     env = hierarchy_env(cfg, num_envs, vx, DURATION, device, spinal)
     policy = descending_policy(env, checkpoint, device)
     trace = FootTrace(env, 0, ("FR",))
@@ -125,7 +131,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
         rows, velocities, foot = [], {}, []
         for vx in args.vx:
             row, velocities[vx], trace = run_speed(
-                vx, args.num_envs, args.checkpoint, args.spinal_checkpoint, device, trace_foot=vx == foot_vx
+                vx,
+                args.num_envs,
+                args.checkpoint,
+                args.spinal_checkpoint,
+                device,
+                trace_foot=vx == foot_vx,
+                base=args.base_cfg,
             )
             foot = trace or foot
             rows.append(row)

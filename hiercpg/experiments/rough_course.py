@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     try:
         device = resolve_device(args.device)
         columns, spans = load_course(args.course)
-        cfg = course_env_cfg(columns)
+        cfg = course_env_cfg(columns, args.base_cfg)
         traced_vx = min(args.vx, key=lambda v: abs(v - 0.9))
         rows, trace = [], []
         for vx in args.vx:

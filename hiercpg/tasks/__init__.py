@@ -1,7 +1,7 @@
 """The A1 tasks of the paper, registered by name."""
 
 from hiercpg.registry import Task, register
-from hiercpg.tasks import a1_descending, a1_spinal
+from hiercpg.tasks import a1_descending, a1_descending_climb, a1_spinal
 
 register(
     Task(
@@ -19,5 +19,14 @@ register(
         a1_descending.env_cfg,
         a1_descending.train_cfg,
         "Phase 2: descending policy (x_off, z_off of 4 legs) over the frozen spinal policy, curriculum terrain",
+    )
+)
+register(
+    Task(
+        "a1_descending_climb",
+        a1_descending_climb.ENV_CLASS,
+        a1_descending_climb.env_cfg,
+        a1_descending_climb.train_cfg,
+        "Phase 2 with the climbing recipe (wider zero-centred offsets, scan over the hind feet, action penalty)",
     )
 )

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
-from hiercpg.rl.config import PolicyCfg, TrainCfg
+from hiercpg.rl.config import TrainCfg
 
 ENV_CLASS = DescendingEnv
 
@@ -14,15 +14,5 @@ def env_cfg() -> DescendingEnvCfg:
 
 
 def train_cfg() -> TrainCfg:
-    """The same PPO and [512, 256, 128] networks as phase 1, 16384 envs on a GPU.
-
-    init_std 0.5 with the offsets' action scale 0.5 explores a quarter of each offset range, as phase 1
-    explores its CPG ranges (std 1 x scale 0.25), and leaves the std room below its cap to grow or shrink.
-    """
-    return TrainCfg(
-        experiment_name="a1_descending",
-        max_iterations=1500,
-        policy=PolicyCfg(init_std=0.5),
-        cpu_max_iterations=10,
-        cpu_num_envs=40,
-    )
+    """The same PPO and [512, 256, 128] networks as phase 1."""
+    return TrainCfg(experiment_name="a1_descending", max_iterations=1500, cpu_max_iterations=10, cpu_num_envs=40)
