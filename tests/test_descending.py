@@ -162,7 +162,7 @@ def test_a_policy_for_other_offset_ranges_is_refused(spinal_file: Path, cpu_devi
     save_actor(actor, tmp_path / "desc.pt", "a1_descending", env.num_obs, 8, env.policy_contract())
     load_actor(tmp_path / "desc.pt", env.get_observations(), ["policy"], 8, TrainCfg(), "a1_descending", "cpu",
                env.policy_contract())  # fmt: skip
-    other_cfg = dataclasses.replace(descending_cfg(spinal_file), offsets=OffsetCfg(z_range=(-0.1, 0.1)))
+    other_cfg = dataclasses.replace(descending_cfg(spinal_file), offsets=OffsetCfg(z_range=(-0.05, 0.2)))
     other = DescendingEnv(other_cfg, cpu_device)
     with pytest.raises(CheckpointError, match="trained with another action_map"):
         load_actor(tmp_path / "desc.pt", other.get_observations(), ["policy"], 8, TrainCfg(), "a1_descending", "cpu",
