@@ -73,7 +73,13 @@ class MujocoA1:
     """An A1 MJCF in CPU MuJoCo, read and driven in hiercpg's joint order (FR, FL, RR, RL)."""
 
     def __init__(self, xml: Path, physics_dt: float) -> None:
-        spec = mujoco.MjSpec.from_file(str(xml))
+        if not Path(xml).is_file():
+            raise ValueError(f"model '{xml}' does not exist")
+        try:
+            spec = mujoco.MjSpec.from_file(str(xml))
+        except Exception as error:  # MuJoCo's parser: "could not find decoder for resource", XML errors
+            reason = (str(error).strip().splitlines() or [""])[0][:160]
+            raise ValueError(f"model '{xml}' is not a MuJoCo MJCF (.xml) file that MuJoCo can load: {reason}") from None
         self.model = self._compile_with_floor(spec)
         self.model.opt.timestep = physics_dt
         self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_ACTUATION  # our PD torques only

@@ -186,3 +186,18 @@ def test_every_shipped_course_file_loads_with_its_obstacles() -> None:
         columns, spans = load_course(path)
         assert {"stairs_up", "stairs_down", "box", "gap", "uneven"} <= {kind for kind, _, _ in spans}, path.name
         assert np.isfinite(columns[:, 1:]).all()
+
+
+def test_experiments_write_into_a_fresh_run_folder_unless_told(tmp_path: Path, monkeypatch) -> None:
+    import hiercpg
+    from hiercpg.experiments.common import experiment_parser, parse_experiment_args
+
+    monkeypatch.setattr(hiercpg, "LOGS_DIR", tmp_path / "logs")
+    parser = experiment_parser("test", None)
+    first = parse_experiment_args(parser, [], "rough_course")
+    second = parse_experiment_args(parser, [], "rough_course")
+    assert first.out.parent == tmp_path / "logs" / "experiments" / "rough_course" and first.out != second.out
+    assert first.checkpoint.endswith("resources/policies/a1_descending.pt")
+    told = parse_experiment_args(parser, ["--out", str(tmp_path / "mine"), "--task", "a1_descending_climb"], "x")
+    assert told.out == tmp_path / "mine" and told.checkpoint.endswith("a1_descending_climb.pt")
+    assert told.base_cfg.offsets.z_range == (-0.08, 0.20)

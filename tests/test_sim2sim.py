@@ -73,6 +73,10 @@ def test_bad_inputs_are_one_line_errors(committed_export: Path, tmp_path: Path) 
     wrong = run_sim2sim("--policy", str(committed_export), "--model", str(model))
     assert wrong.returncode == 2 and "no joint named 'FR_hip_joint'" in wrong.stderr
     assert "Traceback" not in wrong.stderr
+    (tmp_path / "bad.json").write_text("{}")
+    not_mjcf = run_sim2sim("--policy", str(committed_export), "--model", str(tmp_path / "bad.json"))
+    assert not_mjcf.returncode == 2 and "is not a MuJoCo MJCF (.xml) file" in not_mjcf.stderr
+    assert len(not_mjcf.stderr.strip().splitlines()) == 1
 
 
 def test_a_crafted_weights_file_runs_no_code(committed_export: Path, tmp_path: Path) -> None:

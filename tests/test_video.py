@@ -96,3 +96,19 @@ def test_robot_on_box_terrain_is_in_view(cpu_device: str) -> None:
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
     orange = (r > 120) & (r > g + 30) & (g > b + 30)
     assert orange.mean() > 0.01, f"trunk not in view ({orange.mean():.4f} of the frame is orange)"
+
+
+def test_video_without_pyav_is_a_one_line_error_before_anything_is_built(monkeypatch) -> None:
+    import importlib.util
+
+    import pytest
+
+    from hiercpg.cli import UsageError
+    from hiercpg.video import require_video_support
+
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "av" else real_find_spec(name, *a)
+    )
+    with pytest.raises(UsageError, match=r"--video needs PyAV: pip install -e '\.\[video\]'"):
+        require_video_support()
