@@ -59,3 +59,39 @@ class DelayBuffer:
             return self.history.index_select(0, (self.head - delay) % self.history.shape[0]).squeeze(0)
         rows = (self.head - delay.clamp(0, self.max_delay)) % self.history.shape[0]
         return self.history[rows, self._env_index]
+
+
+class ObservationDelays:
+    """Per-env delays of chosen observation columns, and whose inputs (spinal, descending) they apply to.
+
+    set() replaces the tensors (callers that captured work reading them must capture again); apply() is
+    graph-capturable.
+    """
+
+    def __init__(self, num_envs: int, num_obs: int, device: str) -> None:
+        self.num_envs, self.num_obs, self.device = num_envs, num_obs, device
+        self._restart = torch.ones(num_envs, dtype=torch.bool, device=device)
+        self.set(
+            torch.zeros(num_envs, dtype=torch.long),
+            torch.zeros(num_envs, num_obs, dtype=torch.bool),
+            torch.zeros(num_envs, dtype=torch.bool),
+            torch.zeros(num_envs, dtype=torch.bool),
+        )
+
+    def set(self, steps: torch.Tensor, columns: torch.Tensor, spinal: torch.Tensor, descending: torch.Tensor) -> None:
+        """steps (N,) policy steps, columns (N, num_obs) which columns, spinal/descending (N,) whose inputs.
+        Histories restart from the next observation."""
+        max_delay = int(steps.max())
+        self._buffer = DelayBuffer(self.num_envs, self.num_obs, max_delay, self.device) if max_delay else None
+        self._steps = steps.to(self.device).long()
+        self._mask = columns.to(self.device) & (self._steps > 0).unsqueeze(1)
+        self.spinal, self.descending = spinal.to(self.device), descending.to(self.device)
+        self._restart.fill_(True)
+
+    def apply(self, obs: torch.Tensor, just_reset: torch.Tensor) -> torch.Tensor:
+        """obs (N, num_obs) with each env's delayed columns taken from its delay's policy steps ago."""
+        if self._buffer is None:
+            return obs
+        self._buffer.push(obs, reset=just_reset | self._restart)
+        self._restart.fill_(False)
+        return torch.where(self._mask, self._buffer.read(self._steps), obs)

@@ -110,10 +110,10 @@ class DescendingEnv(LeggedEnv):
         whose inputs are delayed.
         """
         spinal_columns = self.obs_layout.slices[self.cfg.spinal_terms[-1].name].stop
-        spinal = torch.where(self._delay_spinal.unsqueeze(1), delayed, noisy)
+        spinal = torch.where(self.delays.spinal.unsqueeze(1), delayed, noisy)
         return TensorDict(
             {
-                "policy": torch.where(self._delay_descending.unsqueeze(1), delayed, noisy),
+                "policy": torch.where(self.delays.descending.unsqueeze(1), delayed, noisy),
                 "spinal": spinal[:, :spinal_columns],
                 "critic": clean,
             },

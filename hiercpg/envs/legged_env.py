@@ -19,7 +19,7 @@ from tensordict import TensorDict
 
 from hiercpg import RESOURCES_DIR
 from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, LEG_SIDES, CentralPatternGenerator, inverse_kinematics
-from hiercpg.delays import SENSOR_GROUPS, DelayBuffer
+from hiercpg.delays import SENSOR_GROUPS, ObservationDelays
 from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import RobotState, make_robot_state
@@ -115,7 +115,6 @@ class LeggedEnv(VecEnv):
         self._post_physics_graph = TorchGraph(self._post_physics, capture)
         self._post_reset_graph = TorchGraph(self._post_reset, capture)
         self._actions = torch.zeros(n, self.num_actions, device=device)
-        self._restart_history = torch.ones(n, dtype=torch.bool, device=device)
         self._reset_masked(torch.ones(n, dtype=torch.bool, device=device), update_curriculum=False)
         self.state = self._refresh_state()
         self.obs_layout = ObservationLayout(cfg.observations.terms, self.state)
@@ -314,18 +313,19 @@ class LeggedEnv(VecEnv):
         if self.cfg.observations.add_noise:
             noisy = clean + (2.0 * torch.rand_like(clean) - 1.0) * self.obs_layout.noise_vec
         clip = self.cfg.observations.clip
-        delayed = self._delayed(noisy, just_reset)
+        delayed = self.delays.apply(noisy, just_reset)
         return self._observation_groups(noisy.clamp(-clip, clip), delayed.clamp(-clip, clip), clean.clamp(-clip, clip))
 
     def _observation_groups(self, noisy: torch.Tensor, delayed: torch.Tensor, clean: torch.Tensor) -> TensorDict:
         """'policy' (the spinal policy's input here; delayed where the delay applies to it), 'critic' (clean)."""
-        policy = torch.where(self._delay_spinal.unsqueeze(1), delayed, noisy)
+        policy = torch.where(self.delays.spinal.unsqueeze(1), delayed, noisy)
         return TensorDict({"policy": policy, "critic": clean}, batch_size=[self.num_envs], device=self.device)
 
     def _setup_delay(self) -> None:
         """cfg.delay for every env (no delay while training); experiments change it with set_delays()."""
         delay = self.cfg.delay
         n = self.num_envs
+        self.delays = ObservationDelays(n, self.num_obs, self.device)
         columns = self.delay_columns(delay.groups) if delay.steps else torch.zeros(self.num_obs, dtype=torch.bool)
         self.set_delays(
             torch.full((n,), delay.steps, device=self.device),
@@ -349,22 +349,9 @@ class LeggedEnv(VecEnv):
     ) -> None:
         """Per-env delays: steps (N,) policy steps, columns (N, num_obs) which columns, and whose inputs
         (spinal (N,), descending (N,) bools). Histories restart from the next observation."""
-        max_delay = int(steps.max())
-        self._delay_buffer = DelayBuffer(self.num_envs, self.num_obs, max_delay, self.device) if max_delay else None
-        self._delay_steps = steps.to(self.device).long()
-        self._delay_mask = columns.to(self.device) & (self._delay_steps > 0).unsqueeze(1)
-        self._delay_spinal, self._delay_descending = spinal.to(self.device), descending.to(self.device)
-        self._restart_history.fill_(True)
+        self.delays.set(steps, columns, spinal, descending)
         for graph in (self._pre_physics_graph, self._post_physics_graph, self._post_reset_graph):
             graph.invalidate()  # the captured work read the tensors replaced here
-
-    def _delayed(self, obs: torch.Tensor, just_reset: torch.Tensor) -> torch.Tensor:
-        """obs with each env's delayed columns taken from its delay's policy steps ago."""
-        if self._delay_buffer is None:
-            return obs
-        self._delay_buffer.push(obs, reset=just_reset | self._restart_history)
-        self._restart_history.fill_(False)
-        return torch.where(self._delay_mask, self._delay_buffer.read(self._delay_steps), obs)
 
     def policy_contract(self) -> dict:
         """What a policy for this env was trained against beyond the sizes: its action map and height scan.
