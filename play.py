@@ -1,5 +1,7 @@
 """Run a trained policy: python play.py --task a1_spinal --checkpoint PATH [--num_envs 16 --duration 10 --vx 1.0].
 
+--course FILE (a1_descending*) puts every robot on that course (e.g. resources/courses/paper_course.json).
+
 --checkpoint takes a file (a training checkpoint or an exported actor), or with --load_run a model
 number in logs/<task>/<run>/. Without either, the task's committed policy in resources/policies/ is used.
 --export also writes the controller (TorchScript, ONNX, weights, metadata) to <run folder>/exported/;
@@ -23,6 +25,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--duration", type=float, default=10.0, help="seconds to run")
     parser.add_argument("--vx", type=float, default=1.0, help="commanded forward speed [m/s]")
     parser.add_argument("--export", action="store_true", help="also export the controller (see hiercpg.export)")
+    parser.add_argument(
+        "--course", type=Path, help="hierarchical tasks: walk this course file (JSON segments) instead of the tiles"
+    )
     parser.add_argument(
         "--video",
         nargs="?",
@@ -62,7 +67,16 @@ def _play(args) -> dict:
         require_video_support()
     path = resolve_policy_path(task.name, args.load_run, args.checkpoint)
     device = resolve_device(args.device)
-    env = task.env_class(eval_env_cfg(task.make_env_cfg(), args.num_envs, args.vx, args.duration), device)
+    base = task.make_env_cfg()
+    if args.course is not None:
+        from hiercpg.envs.descending_env import DescendingEnvCfg
+        from hiercpg.experiments.common import course_env_cfg
+        from hiercpg.experiments.rough_course import load_course
+
+        if not isinstance(base, DescendingEnvCfg):
+            raise UsageError(f"--course needs a hierarchical task with a height map, not '{task.name}'")
+        base = course_env_cfg(load_course(args.course)[0], base)
+    env = task.env_class(eval_env_cfg(base, args.num_envs, args.vx, args.duration), device)
     actor = task_policy(task, env, str(path), device)
     print(f"play: {task.name} from {path} on {device}, {env.num_envs} robots at vx={args.vx} m/s", flush=True)
     if args.export:

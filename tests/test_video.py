@@ -112,3 +112,16 @@ def test_video_without_pyav_is_a_one_line_error_before_anything_is_built(monkeyp
     )
     with pytest.raises(UsageError, match=r"--video needs PyAV: pip install -e '\.\[video\]'"):
         require_video_support()
+
+
+def test_play_walks_a_course_file_and_refuses_it_for_a_flat_task() -> None:
+    def play(*args: str) -> subprocess.CompletedProcess:
+        command = [sys.executable, str(ROOT_DIR / "play.py"), "--num_envs", "2", "--duration", "0.3", "--device", "cpu"]
+        return subprocess.run([*command, *args], capture_output=True, text=True, cwd=ROOT_DIR, timeout=600)
+
+    course = str(ROOT_DIR / "resources" / "courses" / "paper_course.json")
+    walked = play("--task", "a1_descending", "--course", course)
+    assert walked.returncode == 0, walked.stderr[-2000:]
+    assert "play: done: 2 robots" in walked.stdout
+    flat = play("--task", "a1_spinal", "--course", course)
+    assert flat.returncode == 2 and "--course needs a hierarchical task" in flat.stderr
