@@ -11,6 +11,8 @@ For a policy outside logs/ (the committed ones), both go to a fresh logs/<task>/
 
 from __future__ import annotations
 
+import os
+import time
 from pathlib import Path
 
 from hiercpg import LOGS_DIR, committed_policy
@@ -27,6 +29,13 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--export", action="store_true", help="also export the controller (see hiercpg.export)")
     parser.add_argument(
         "--course", type=Path, help="hierarchical tasks: walk this course file (JSON segments) instead of the tiles"
+    )
+    parser.add_argument("--terrain", help="curriculum tasks: put every robot on this terrain type (e.g. stairs_up)")
+    parser.add_argument("--level", type=int, default=5, help="with --terrain: the difficulty level (0-9)")
+    parser.add_argument(
+        "--viewer",
+        action="store_true",
+        help="watch robot 0 in MuJoCo's viewer (needs a display); up/down arrows change the commanded speed",
     )
     parser.add_argument(
         "--video",
@@ -76,7 +85,14 @@ def _play(args) -> dict:
         if not isinstance(base, DescendingEnvCfg):
             raise UsageError(f"--course needs a hierarchical task with a height map, not '{task.name}'")
         base = course_env_cfg(load_course(args.course)[0], base)
+    if args.viewer and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise UsageError("--viewer needs a display (DISPLAY is not set); --video records a clip headless")
     env = task.env_class(eval_env_cfg(base, args.num_envs, args.vx, args.duration), device)
+    if args.terrain is not None:
+        if not hasattr(env.terrain, "pin") or args.course is not None:
+            raise UsageError(f"--terrain needs a curriculum task (a1_descending*) without --course, not '{task.name}'")
+        env.terrain.pin(args.terrain, args.level)
+        env.restart_all()
     actor = task_policy(task, env, str(path), device)
     print(f"play: {task.name} from {path} on {device}, {env.num_envs} robots at vx={args.vx} m/s", flush=True)
     if args.export:
@@ -90,10 +106,15 @@ def _play(args) -> dict:
         folder = Path(args.video).parent if args.video else output_dir(path, task.name, "videos")
         name = Path(args.video).stem if args.video else "play"
         env.recorder = EnvRecorder(env, folder, length_steps=round(args.duration / env.dt), name=name)
+    viewer = _Viewer(env, args.vx) if args.viewer else None
     obs = env.get_observations()
     falls = 0
     steps_per_second = round(1.0 / env.dt)
     for step in range(round(args.duration / env.dt)):
+        if viewer is not None:
+            if not viewer.show(env):
+                break
+            args.vx = viewer.vx
         obs, _, dones, extras = env.step(act(actor, obs))
         falls += int((dones & ~extras["time_outs"]).sum())
         if (step + 1) % steps_per_second == 0:
@@ -108,6 +129,37 @@ def _play(args) -> dict:
         flush=True,
     )
     return result
+
+
+class _Viewer:
+    """MuJoCo's passive viewer on a CPU copy of robot 0, paced to real time; arrows steer the command."""
+
+    def __init__(self, env, vx: float) -> None:
+        import mujoco
+        import mujoco.viewer
+
+        from hiercpg.video import EnvRecorder
+
+        self.vx, self.dt = vx, env.dt
+        self.copy = EnvRecorder(env, Path("."), robots=1)  # only its state copy is used: nothing is written
+        self.handle = mujoco.viewer.launch_passive(self.copy.model, self.copy.datas[0], key_callback=self._key)
+        self.last = time.monotonic()
+        print("play: viewer open: up/down arrows change the commanded speed by 0.1 m/s", flush=True)
+
+    def _key(self, keycode: int) -> None:
+        step = {265: 0.1, 264: -0.1}.get(keycode, 0.0)  # GLFW's up and down arrows
+        self.vx = round(min(max(self.vx + step, 0.0), 2.5), 2)
+
+    def show(self, env) -> bool:
+        """Command, copy, draw and wait out the policy step; False once the window was closed."""
+        if not self.handle.is_running():
+            return False
+        env.commands[:, 0] = self.vx
+        self.copy.copy_state(env)
+        self.handle.sync()
+        time.sleep(max(0.0, self.dt - (time.monotonic() - self.last)))
+        self.last = time.monotonic()
+        return True
 
 
 if __name__ == "__main__":

@@ -370,6 +370,10 @@ class LeggedEnv(VecEnv):
         """Restore training_state() (any num_envs) and restart every episode on the restored terrain."""
         prefix = "terrain_"
         self.terrain.load_training_state({k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)})
+        self.restart_all()
+
+    def restart_all(self) -> None:
+        """Reset every env (after its terrain changed), without moving the curriculum."""
         everyone = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
         self._reset_masked(everyone, update_curriculum=False)
         self.state = self._refresh_state()

@@ -195,6 +195,16 @@ class CurriculumTerrain:
         self.levels.clamp_(0, self.cfg.num_levels - 1)
         self.columns[:] = self._courses_of(self.types, self.levels, self.variants)
 
+    def pin(self, kind: str, level: int) -> None:
+        """Put every env on one terrain type and level (play, inspection); the curriculum then moves them."""
+        if kind not in TERRAIN_TYPES:
+            raise ValueError(f"unknown terrain type '{kind}' (known: {', '.join(TERRAIN_TYPES)})")
+        if not 0 <= level < self.cfg.num_levels:
+            raise ValueError(f"level must be in 0..{self.cfg.num_levels - 1} (got {level})")
+        self.types.fill_(TERRAIN_TYPES.index(kind))
+        self.levels.fill_(level)
+        self.columns[:] = self._courses_of(self.types, self.levels, self.variants)
+
     def describe(self, env: int) -> str:
         """A short label of one env's terrain (videos)."""
         if self.cfg.fixed_course:
