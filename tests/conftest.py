@@ -25,6 +25,16 @@ def small_cfg(num_envs: int = 4, **changes: object) -> EnvCfg:
     return dataclasses.replace(EnvCfg(), num_envs=num_envs, init_state=quiet_start, **changes)
 
 
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Tests marked `gpu` run only where torch sees a CUDA GPU (python -m pytest -m gpu on the GPU machine)."""
+    if torch.cuda.is_available():
+        return
+    skip = pytest.mark.skip(reason="needs a CUDA GPU (marker: gpu)")
+    for item in items:
+        if "gpu" in item.keywords:
+            item.add_marker(skip)
+
+
 @pytest.fixture(scope="session")
 def cpu_device() -> str:
     return resolve_device(CPU)

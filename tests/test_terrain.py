@@ -150,3 +150,15 @@ def test_course_stairs_take_any_tread_width(width: float) -> None:
     assert torch.allclose(terrain.heights(points)[0], torch.tensor(expected), atol=1e-5)
     assert_heights_match_ray_casts(terrain, 1, [up[1] - 0.3], seed=2)
     assert_heights_match_ray_casts(cfg.make(1, "cpu"), 1, [down[1] - 0.3], seed=3)
+
+
+def test_pinning_every_env_to_one_tile() -> None:
+    terrain = CurriculumTerrainCfg().make(6, "cpu")
+    terrain.pin("gaps", 7)
+    assert (terrain.types == TERRAIN_TYPES.index("gaps")).all() and (terrain.levels == 7).all()
+    assert torch.equal(terrain.columns, terrain.bank[terrain.types, terrain.levels, terrain.variants])
+    assert terrain.describe(0) == "gaps L7"
+    with pytest.raises(ValueError, match="unknown terrain type 'pits'"):
+        terrain.pin("pits", 1)
+    with pytest.raises(ValueError, match=r"level must be in 0\.\.9"):
+        terrain.pin("gaps", 10)

@@ -14,8 +14,6 @@ from hiercpg.envs.config import CommandCfg, ObservationCfg
 from hiercpg.sim import SimulationCfg, TorchGraph
 from tests.conftest import small_cfg
 
-cuda = pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
-
 
 def test_disabled_graph_runs_the_function_every_call() -> None:
     calls = []
@@ -24,7 +22,7 @@ def test_disabled_graph_runs_the_function_every_call() -> None:
     assert not graph.captured
 
 
-@cuda
+@pytest.mark.gpu
 def test_replay_repeats_the_in_place_work_and_rewrites_its_outputs() -> None:
     torch.cuda.set_stream(torch.cuda.Stream())  # capture needs a stream other than the legacy default
     counter = torch.zeros(3, device="cuda")
@@ -57,7 +55,7 @@ def _gap(a: torch.Tensor, b: torch.Tensor) -> float:
     return float((a - b).abs().max())
 
 
-@cuda
+@pytest.mark.gpu
 def test_captured_env_step_matches_the_eager_step() -> None:
     # MuJoCo Warp's contact and constraint accumulation is not bitwise deterministic (on an H100 joint
     # velocities of two runs drifted by ~2e-3 after 30 steps), so the captured env is held to the spread
