@@ -1,16 +1,17 @@
-"""Central pattern generators, foot-trajectory mapping and A1 leg inverse kinematics.
+"""Central pattern generators, foot-trajectory mapping and A1 leg inverse kinematics: the math alone.
 
-The paper's pipeline (Sections II, III) runs at the physics rate, inside the PD loop:
+The paper's pipeline (Sections II, III), per leg:
 
     amplitude r_i:  r'' = a (a/4 (mu_i - r) - r')           (eq. 1)
     phase theta_i:  theta' = nu_i                             (eq. 2)
     foot x_i = -L_step(r_i) cos(theta_i) + x_off_i            (eq. 3)
     foot z_i = -h + (L_clrnc if sin(theta_i) > 0 else L_pntr) sin(theta_i) + z_off_i   (eq. 4)
-    joint targets = IK(foot_i), torques = Kp (q* - q) - Kd q', clipped to the motor limit.
+    joint targets = IK(foot_i)
 
-Everything here is written once as Warp functions, so the same code runs inside the captured
-decimation graph on CUDA and on warp's CPU device. Legs are ordered FR, FL, RR, RL (Unitree's order)
-and each leg's foot target is expressed in its hip (abduction-joint) frame, axes parallel to the trunk.
+written once as Warp functions, so the same code runs inside the captured decimation graph on CUDA and
+on warp's CPU device. hiercpg.sim.actuation runs them at 1 kHz with the PD loop on the simulator's
+state. Legs are ordered FR, FL, RR, RL (Unitree's order) and each leg's foot target is expressed in its
+hip (abduction-joint) frame, axes parallel to the trunk.
 """
 
 from __future__ import annotations
@@ -61,6 +62,9 @@ class LegGeometry:
     calf_range: tuple[float, float] = (-2.69653, -0.916298)
 
 
+A1_LEGS = LegGeometry()
+
+
 @wp.func
 def amplitude_step(r: float, r_dot: float, mu: float, a: float, dt: float) -> wp.vec2:
     """Exact solution of eq. 1 over dt for constant mu (critically damped, double root -a/2)."""
@@ -70,6 +74,13 @@ def amplitude_step(r: float, r_dot: float, mu: float, a: float, dt: float) -> wp
     e_new = (e + c * dt) * decay
     r_dot_new = (c - 0.5 * a * (e + c * dt)) * decay
     return wp.vec2(mu + e_new, r_dot_new)
+
+
+@wp.func
+def phase_step(theta: float, nu: float, dt: float) -> float:
+    """Eq. 2 over dt, wrapped to [0, 2 pi)."""
+    phase = theta + nu * dt
+    return phase - 2.0 * wp.pi * wp.floor(phase / (2.0 * wp.pi))
 
 
 @wp.func
@@ -99,7 +110,7 @@ def foot_target(
 
 @wp.struct
 class CpgParams:
-    """Scalar parameters of the CPG -> IK -> PD pipeline, passed to the kernel as one struct."""
+    """Scalar parameters of eq. 1-4 and the leg IK, passed to warp kernels as one struct (see cpg_params)."""
 
     dt: float
     convergence_rate: float
@@ -110,10 +121,6 @@ class CpgParams:
     hip_offset: float
     thigh_length: float
     calf_length: float
-    kp: float
-    kd: float
-    torque_limit: float
-    power_weight: float
     hip_min: float
     hip_max: float
     thigh_min: float
@@ -180,43 +187,6 @@ def leg_foot_target(params: CpgParams, r: float, theta: float, x_off: float, z_o
 
 
 @wp.kernel
-def cpg_pd_kernel(
-    params: CpgParams,
-    mu: wp.array2d(dtype=float),
-    nu: wp.array2d(dtype=float),
-    x_off: wp.array2d(dtype=float),
-    z_off: wp.array2d(dtype=float),
-    r: wp.array2d(dtype=float),
-    r_dot: wp.array2d(dtype=float),
-    theta: wp.array2d(dtype=float),
-    qpos: wp.array2d(dtype=float),
-    qvel: wp.array2d(dtype=float),
-    ctrl: wp.array2d(dtype=float),
-    power: wp.array2d(dtype=float),
-):
-    """One physics substep for one leg: integrate the oscillator, map to a foot target, IK, PD torque."""
-    world, leg = wp.tid()
-    amp = amplitude_step(r[world, leg], r_dot[world, leg], mu[world, leg], params.convergence_rate, params.dt)
-    r[world, leg] = amp[0]
-    r_dot[world, leg] = amp[1]
-    phase = theta[world, leg] + nu[world, leg] * params.dt
-    phase = phase - 2.0 * wp.pi * wp.floor(phase / (2.0 * wp.pi))
-    theta[world, leg] = phase
-
-    foot = leg_foot_target(params, amp[0], phase, x_off[world, leg], z_off[world, leg], leg)
-    q_des = leg_ik(foot, leg_side(leg), params)
-    leg_power = 0.0
-    for j in range(3):
-        q = qpos[world, 7 + 3 * leg + j]
-        dq = qvel[world, 6 + 3 * leg + j]
-        tau = wp.clamp(params.kp * (q_des[j] - q) - params.kd * dq, -params.torque_limit, params.torque_limit)
-        ctrl[world, 3 * leg + j] = tau
-        leg_power += wp.abs(tau * dq)
-    # Mean mechanical power over the policy step: each substep adds its share.
-    power[world, leg] = power[world, leg] + params.power_weight * leg_power
-
-
-@wp.kernel
 def foot_ik_kernel(
     params: CpgParams,
     feet: wp.array2d(dtype=wp.vec3),
@@ -243,118 +213,22 @@ def foot_target_kernel(
     )
 
 
-@dataclass(frozen=True)
-class PdGains:
-    """Joint PD controller run at the physics rate (CPG-RL values)."""
-
-    kp: float = 100.0
-    """Stiffness [N*m/rad]."""
-    kd: float = 2.0
-    """Damping [N*m*s/rad]."""
-    torque_limit: float = 33.5
-    """A1 motor limit [N*m]; PD torques are clipped to it."""
-
-
-class CentralPatternGenerator:
-    """Batched CPG state for num_envs robots x 4 legs, with the substep kernel that drives the PD loop.
-
-    The oscillator state and its inputs live in warp arrays, exposed as zero-copy torch views
-    (shape (num_envs, 4)), so the policy writes mu, nu, x_off, z_off in place and the captured graph
-    reads them.
-    """
-
-    def __init__(
-        self,
-        num_envs: int,
-        cfg: CpgCfg,
-        gains: PdGains,
-        dt: float,
-        decimation: int,
-        device: str,
-        legs: LegGeometry = LegGeometry(),
-    ) -> None:
-        self.cfg = cfg
-        self.num_envs = num_envs
-        shape = (num_envs, 4)
-        self._wp = {
-            name: wp.zeros(shape, dtype=float, device=device)
-            for name in ("mu", "nu", "x_off", "z_off", "r", "r_dot", "theta", "power")
-        }
-        views = {name: wp.to_torch(arr) for name, arr in self._wp.items()}
-        self.mu: torch.Tensor = views["mu"]
-        self.nu: torch.Tensor = views["nu"]
-        """Intrinsic frequency [rad/s]; also the phase velocity theta_dot (eq. 2)."""
-        self.x_off: torch.Tensor = views["x_off"]
-        self.z_off: torch.Tensor = views["z_off"]
-        self.r: torch.Tensor = views["r"]
-        self.r_dot: torch.Tensor = views["r_dot"]
-        self.theta: torch.Tensor = views["theta"]
-        self.power: torch.Tensor = views["power"]
-        """Mean |tau * qdot| per leg over the last policy step [W]; zeroed by begin_policy_step()."""
-        self.params = CpgParams()
-        self.params.dt = dt
-        self.params.convergence_rate = cfg.convergence_rate
-        self.params.max_step_length = cfg.max_step_length
-        self.params.body_height = cfg.body_height
-        self.params.clearance = cfg.ground_clearance
-        self.params.penetration = cfg.ground_penetration
-        self.params.hip_offset = legs.hip_offset
-        self.params.thigh_length = legs.thigh_length
-        self.params.calf_length = legs.calf_length
-        self.params.kp = gains.kp
-        self.params.kd = gains.kd
-        self.params.torque_limit = gains.torque_limit
-        self.params.power_weight = 1.0 / decimation
-        self.params.hip_min, self.params.hip_max = legs.hip_range
-        self.params.thigh_min, self.params.thigh_max = legs.thigh_range
-        self.params.calf_min, self.params.calf_max = legs.calf_range
-        self._initial_phases = torch.tensor(cfg.initial_phases, device=self.r.device)
-
-    def set_rhythm(self, mu: torch.Tensor, nu: torch.Tensor) -> None:
-        """The spinal commands (N, 4) each: intrinsic amplitude mu and frequency nu [rad/s]."""
-        self.mu[:] = mu
-        self.nu[:] = nu
-
-    def set_offsets(self, x_off: torch.Tensor, z_off: torch.Tensor) -> None:
-        """The descending commands (N, 4) each: foot offsets x_off, z_off of eq. 3-4 [m]."""
-        self.x_off[:] = x_off
-        self.z_off[:] = z_off
-
-    def reset_masked(self, mask: torch.Tensor) -> None:
-        """Start the envs where mask (N,) is True standing (r = 1, zero step length) at the trot phases."""
-        column = mask.unsqueeze(1)
-        low = self.cfg.amplitude_range[0]
-        self.r.masked_fill_(column, low)
-        self.mu.masked_fill_(column, low)
-        for tensor in (self.r_dot, self.nu, self.x_off, self.z_off):
-            tensor.masked_fill_(column, 0.0)
-        self.theta[:] = torch.where(column, self._initial_phases, self.theta)
-
-    def begin_policy_step(self) -> None:
-        """Zero the power accumulator; the substeps of the next policy step add to it."""
-        self.power.zero_()
-
-    def substep(self, qpos: wp.array, qvel: wp.array, ctrl: wp.array) -> None:
-        """Launch one CPG -> IK -> PD substep for all envs (graph-capturable)."""
-        a = self._wp
-        wp.launch(
-            cpg_pd_kernel,
-            dim=(self.num_envs, 4),
-            inputs=[self.params, a["mu"], a["nu"], a["x_off"], a["z_off"], a["r"], a["r_dot"], a["theta"], qpos, qvel],
-            outputs=[ctrl, a["power"]],
-        )
-
-    def foot_targets(self) -> torch.Tensor:
-        """Current eq. 3-4 foot targets in the hip frames, (N, 4, 3) [m]."""
-        a = self._wp
-        feet = wp.zeros((self.num_envs, 4), dtype=wp.vec3, device=a["r"].device)
-        wp.launch(
-            foot_target_kernel,
-            dim=(self.num_envs, 4),
-            inputs=[self.params, a["r"], a["theta"], a["x_off"], a["z_off"]],
-            outputs=[feet],
-        )
-        return wp.to_torch(feet)
+def cpg_params(cfg: CpgCfg, dt: float, legs: LegGeometry = A1_LEGS) -> CpgParams:
+    """The warp parameter struct of eq. 1-4 and the IK for one substep of dt seconds."""
+    params = CpgParams()
+    params.dt = dt
+    params.convergence_rate = cfg.convergence_rate
+    params.max_step_length = cfg.max_step_length
+    params.body_height = cfg.body_height
+    params.clearance = cfg.ground_clearance
+    params.penetration = cfg.ground_penetration
+    params.hip_offset = legs.hip_offset
+    params.thigh_length = legs.thigh_length
+    params.calf_length = legs.calf_length
+    params.hip_min, params.hip_max = legs.hip_range
+    params.thigh_min, params.thigh_max = legs.thigh_range
+    params.calf_min, params.calf_max = legs.calf_range
+    return params
 
 
 def inverse_kinematics(feet: torch.Tensor, params: CpgParams) -> torch.Tensor:

@@ -27,7 +27,7 @@ from tensordict import TensorDict
 from hiercpg import A1_XML
 from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int
 from hiercpg.controller import CpgController, read_metadata
-from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, CentralPatternGenerator, CpgCfg, PdGains
+from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, CpgCfg
 from hiercpg.envs.descending_env import DESCENDING_TERMS
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import make_robot_state
@@ -36,6 +36,7 @@ from hiercpg.policies import ActionMap
 from hiercpg.rl.checkpoints import CheckpointError, load_tensors
 from hiercpg.rl.config import PolicyCfg, TrainCfg
 from hiercpg.rl.policy import make_actor
+from hiercpg.sim.actuation import CentralPatternGenerator, PdGains
 
 KNOWN_TERMS = {term.name: term for term in DESCENDING_TERMS}
 

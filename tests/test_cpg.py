@@ -7,7 +7,8 @@ import math
 import torch
 import warp as wp
 
-from hiercpg.cpg import CentralPatternGenerator, CpgCfg, PdGains
+from hiercpg.cpg import CpgCfg
+from hiercpg.sim.actuation import CentralPatternGenerator, PdGains
 
 DT = 0.001
 

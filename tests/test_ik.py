@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from hiercpg import A1_XML
-from hiercpg.cpg import LEG_NAMES, CentralPatternGenerator, CpgCfg, LegGeometry, PdGains, inverse_kinematics
+from hiercpg.cpg import LEG_NAMES, CpgCfg, LegGeometry, cpg_params, inverse_kinematics
 
 
 def hip_frame_feet(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
@@ -27,7 +27,7 @@ def test_ik_inverts_mujoco_forward_kinematics() -> None:
     model = mujoco.MjModel.from_xml_path(str(A1_XML))
     data = mujoco.MjData(model)
     rng = np.random.default_rng(0)
-    params = CentralPatternGenerator(1, CpgCfg(), PdGains(), 0.001, 10, "cpu").params
+    params = cpg_params(CpgCfg(), 0.001)
     samples, truth = [], []
     while len(samples) < 200:
         q = np.concatenate([rng.uniform(-0.6, 0.6, 1), rng.uniform(-0.5, 1.6, 1), rng.uniform(-2.6, -0.95, 1)])
@@ -47,7 +47,7 @@ def test_ik_inverts_mujoco_forward_kinematics() -> None:
 def test_nominal_stance_puts_feet_under_hips() -> None:
     model = mujoco.MjModel.from_xml_path(str(A1_XML))
     data = mujoco.MjData(model)
-    params = CentralPatternGenerator(1, CpgCfg(), PdGains(), 0.001, 10, "cpu").params
+    params = cpg_params(CpgCfg(), 0.001)
     targets = torch.tensor(
         [
             [
@@ -66,7 +66,7 @@ def test_nominal_stance_puts_feet_under_hips() -> None:
 
 
 def test_ik_never_leaves_the_joint_ranges_and_projects_unreachable_targets() -> None:
-    params = CentralPatternGenerator(1, CpgCfg(), PdGains(), 0.001, 10, "cpu").params
+    params = cpg_params(CpgCfg(), 0.001)
     legs = LegGeometry()
     model = mujoco.MjModel.from_xml_path(str(A1_XML))
     for part, bounds in (("hip", legs.hip_range), ("thigh", legs.thigh_range), ("calf", legs.calf_range)):

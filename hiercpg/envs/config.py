@@ -8,11 +8,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from hiercpg.cpg import CpgCfg, PdGains
+from hiercpg.cpg import CpgCfg
 from hiercpg.delays import DelayCfg
 from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
 from hiercpg.sim import SimulationCfg
+from hiercpg.sim.actuation import PdGains
 from hiercpg.terrain import FlatTerrainCfg, TerrainCfg
 
 

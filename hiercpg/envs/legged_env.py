@@ -18,7 +18,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from hiercpg import RESOURCES_DIR
-from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, LEG_SIDES, CentralPatternGenerator, inverse_kinematics
+from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, LEG_SIDES, inverse_kinematics
 from hiercpg.delays import SENSOR_GROUPS, ObservationDelays
 from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.observations import ObservationLayout
@@ -26,6 +26,7 @@ from hiercpg.envs.state import RobotState, make_robot_state
 from hiercpg.math import quat_from_euler, quat_to_euler, yaw_rotate
 from hiercpg.policies import ActionMap, rhythm_blocks
 from hiercpg.sim import Simulation, TorchGraph
+from hiercpg.sim.actuation import CentralPatternGenerator
 from hiercpg.terrain import Terrain
 
 
@@ -74,7 +75,9 @@ class LeggedEnv(VecEnv):
         self.sim = Simulation(self._build_model(), self.num_envs, device, cfg.sim)
         self._check_joint_order()
         self.terrain.bind(self.sim.mj_model, self.sim.geom_xpos)
-        self.cpg = CentralPatternGenerator(self.num_envs, cfg.cpg, cfg.pd, cfg.physics_dt, cfg.decimation, device)
+        # The substep length is the compiled model's own timestep: the CPG and the physics cannot disagree.
+        physics_dt = self.sim.mj_model.opt.timestep
+        self.cpg = CentralPatternGenerator(self.num_envs, cfg.cpg, cfg.pd, physics_dt, cfg.decimation, device)
         rhythm = rhythm_blocks(cfg.cpg.amplitude_range, cfg.cpg.frequency_range_hz)
         self.spinal_map = ActionMap(rhythm, cfg.action_scale).to(device)
         self.default_joint_pos = self._nominal_joint_pos()

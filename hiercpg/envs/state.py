@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import torch
 
-from hiercpg.cpg import CentralPatternGenerator
 from hiercpg.math import quat_rotate_inverse, quat_to_euler, wrap_to_pi, yaw_rotate
+from hiercpg.sim.actuation import CentralPatternGenerator
 
 
 @dataclass
