@@ -8,12 +8,15 @@ import enum
 import json
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 from rsl_rl.runners import OnPolicyRunner
 
-from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.rl.checkpoints import check_compatible, check_contract, load_safe, save_atomic
+
+if TYPE_CHECKING:  # hiercpg.rl needs no env module at run time (envs import rl, not the other way round)
+    from hiercpg.envs.legged_env import LeggedEnv
 
 
 class Runner(OnPolicyRunner):
