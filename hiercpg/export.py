@@ -16,6 +16,8 @@ logs/<task>/exported/<date>_<time>/):
 from __future__ import annotations
 
 import dataclasses
+import logging
+import warnings
 from pathlib import Path
 
 import torch
@@ -101,17 +103,26 @@ def _cpu_state(module: torch.nn.Module) -> dict:
 
 
 def _export_onnx(controller: CpgController, num_obs: int, path: Path) -> None:
-    # Batch 1, as a robot runs it; weights embedded in the one file.
-    torch.onnx.export(
-        controller,
-        (torch.zeros(1, num_obs),),
-        str(path),
-        input_names=["obs"],
-        output_names=["cpg_commands", "actions"],
-        external_data=False,
-        dynamo=True,
-        verbose=False,
-    )
+    # Batch 1, as a robot runs it; weights embedded in the one file. The exporter's notes about torchvision
+    # ops (not used here) and a pytree deprecation inside torch say nothing about this model: keep them quiet.
+    registration = logging.getLogger("torch.onnx._internal.exporter._registration")
+    level = registration.level
+    registration.setLevel(logging.ERROR)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=".*LeafSpec.*", category=FutureWarning)
+            torch.onnx.export(
+                controller,
+                (torch.zeros(1, num_obs),),
+                str(path),
+                input_names=["obs"],
+                output_names=["cpg_commands", "actions"],
+                external_data=False,
+                dynamo=True,
+                verbose=False,
+            )
+    finally:
+        registration.setLevel(level)
 
 
 def _metadata(task: str, env, num_spinal_obs: int, train_cfg) -> dict:
