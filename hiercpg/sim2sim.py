@@ -28,6 +28,7 @@ from hiercpg import A1_XML
 from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int
 from hiercpg.controller import CpgController, read_metadata
 from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, CpgCfg
+from hiercpg.envs.config import TerminationCfg
 from hiercpg.envs.descending_env import DESCENDING_TERMS
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import make_robot_state
@@ -176,6 +177,7 @@ def run_speed(
         1, cpg_cfg, PdGains(**metadata["pd"]), metadata["physics_dt"], metadata["decimation"], "cpu"
     )
     terms = _terms(metadata)
+    terminations = TerminationCfg(**metadata["terminations"])
     default_joint_pos = torch.tensor(metadata["default_joint_pos"])
     qpos_wp = wp.zeros((1, 19), dtype=float, device="cpu")
     qvel_wp = wp.zeros((1, 18), dtype=float, device="cpu")
@@ -209,7 +211,7 @@ def run_speed(
             )
             if step > 0 and step > round(warmup / dt):
                 progress += state.base_displacement_b[0, 0].item()
-            if fallen(state, metadata["terminations"]):
+            if bool(terminations.fallen(state, torch.zeros(1))[0]):  # the env's own rule, flat ground
                 fell = True
                 break
             last_pos = state.base_pos_w.clone()
@@ -238,13 +240,6 @@ def run_speed(
     mean_vx = float(np.mean(velocities)) if velocities else math.nan
     abs_err = float(np.mean(np.abs(np.array(velocities) - vx))) if velocities else math.nan
     return {"vx": vx, "mean_vx": round(mean_vx, 4), "abs_err": round(abs_err, 4), "falls": falls, "num_envs": trials}
-
-
-def fallen(state, terminations: dict) -> bool:
-    """The task's fall rule (TerminationCfg) on flat ground, for the one robot of a RobotState."""
-    tilted = state.base_euler[0, :2].abs().max() > terminations["max_tilt"]
-    low = state.base_pos_w[0, 2] < terminations["min_base_height"]
-    return bool(tilted or low or (terminations["trunk_contact"] and state.trunk_contact[0]))
 
 
 def _terms(metadata: dict) -> list:

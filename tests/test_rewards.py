@@ -105,3 +105,18 @@ def test_descending_action_penalty() -> None:
 )
 def test_every_term_returns_one_value_per_env(term: rew.RewardFn) -> None:
     assert term(make_state(3), P).shape == (3,)
+
+
+def test_the_fall_rule_on_hand_made_states() -> None:
+    from hiercpg.envs.config import TerminationCfg
+
+    rule = TerminationCfg()
+    state = make_state(
+        4,
+        base_pos_w=torch.tensor([[0.0, 0, 0.30], [0.0, 0, 0.30], [0.0, 0, 0.40], [0.0, 0, 0.30]]),
+        base_euler=torch.tensor([[0.0, 0, 0], [0.0, 1.2, 0], [0.0, 0, 0], [0.0, 0, 0]]),
+        trunk_contact=torch.tensor([False, False, False, True]),
+    )
+    ground = torch.tensor([0.0, 0.0, 0.3, 0.0])  # robot 2 stands 0.10 m above a 0.30 m step: too low
+    assert rule.fallen(state, ground).tolist() == [False, True, True, True]
+    assert TerminationCfg(trunk_contact=False).fallen(state, ground).tolist() == [False, True, True, False]

@@ -8,10 +8,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import torch
+
 from hiercpg.cpg import CpgCfg
 from hiercpg.delays import DelayCfg
 from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
+from hiercpg.envs.state import RobotState
 from hiercpg.sim import SimulationCfg
 from hiercpg.sim.actuation import PdGains
 from hiercpg.terrain import FlatTerrainCfg, TerrainCfg
@@ -50,6 +53,13 @@ class TerminationCfg:
     """|roll| or |pitch| above this [rad] is a fall."""
     min_base_height: float = 0.15
     """Trunk height above the terrain below it [m]."""
+
+    def fallen(self, state: RobotState, ground_height: torch.Tensor) -> torch.Tensor:
+        """(N,) bool: the fall rule, for the env and for sim2sim alike (ground_height (N,) under the trunk)."""
+        tilted = (state.base_euler[:, :2].abs() > self.max_tilt).any(dim=1)
+        low = state.base_pos_w[:, 2] - ground_height < self.min_base_height
+        fallen = tilted | low
+        return fallen | state.trunk_contact if self.trunk_contact else fallen
 
 
 @dataclass(frozen=True)

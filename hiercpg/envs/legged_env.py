@@ -289,15 +289,7 @@ class LeggedEnv(VecEnv):
             self._last_overflow_bits, self._last_overflow_step = bits, self.total_steps
 
     def _check_terminations(self) -> torch.Tensor:
-        cfg = self.cfg.terminations
-        s = self.state
-        tilted = (s.base_euler[:, :2].abs() > cfg.max_tilt).any(dim=1)
-        ground = self.terrain.heights(s.base_pos_w[:, :2])
-        low = s.base_pos_w[:, 2] - ground < cfg.min_base_height
-        fallen = tilted | low
-        if cfg.trunk_contact:
-            fallen |= s.trunk_contact
-        return fallen
+        return self.cfg.terminations.fallen(self.state, self.terrain.heights(self.state.base_pos_w[:, :2]))
 
     def _compute_rewards(self) -> torch.Tensor:
         total = torch.zeros(self.num_envs, device=self.device)
