@@ -149,11 +149,7 @@ def _metadata(task: str, env, num_spinal_obs: int, train_cfg) -> dict:
         "offset_action_map": env.offset_map.describe() if hasattr(env, "offset_map") else None,
         "cpg": dataclasses.asdict(cfg.cpg),
         "pd": dataclasses.asdict(cfg.pd),
-        "leg_geometry": {
-            "hip_offset": env.cpg.params.hip_offset,
-            "thigh_length": env.cpg.params.thigh_length,
-            "calf_length": env.cpg.params.calf_length,
-        },
+        "leg_geometry": dataclasses.asdict(env.cpg.legs),
         "physics_dt": cfg.physics_dt,
         "decimation": cfg.decimation,
         "joint_names": list(env.sim.mj_model.joint(i).name for i in range(1, env.sim.mj_model.njnt)),

@@ -27,7 +27,7 @@ from tensordict import TensorDict
 from hiercpg import A1_XML
 from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int
 from hiercpg.controller import CpgController, read_metadata
-from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, CpgCfg
+from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, CpgCfg, LegGeometry
 from hiercpg.envs.config import TerminationCfg
 from hiercpg.envs.descending_env import DESCENDING_TERMS
 from hiercpg.envs.observations import ObservationLayout
@@ -173,8 +173,9 @@ def run_speed(
     """Run `trials` episodes at one commanded speed; same figures as hiercpg.eval."""
     dt = metadata["physics_dt"] * metadata["decimation"]
     cpg_cfg = CpgCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in metadata["cpg"].items()})
+    legs = LegGeometry(**{k: tuple(v) if isinstance(v, list) else v for k, v in metadata["leg_geometry"].items()})
     cpg = CentralPatternGenerator(
-        1, cpg_cfg, PdGains(**metadata["pd"]), metadata["physics_dt"], metadata["decimation"], "cpu"
+        1, cpg_cfg, PdGains(**metadata["pd"]), metadata["physics_dt"], metadata["decimation"], "cpu", legs
     )
     terms = _terms(metadata)
     terminations = TerminationCfg(**metadata["terminations"])

@@ -125,6 +125,7 @@ class CentralPatternGenerator:
         self.theta: torch.Tensor = views["theta"]
         self.power: torch.Tensor = views["power"]
         """Mean |tau * qdot| per leg over the last policy step [W]; zeroed by begin_policy_step()."""
+        self.legs = legs
         self.params = cpg_params(cfg, dt, legs)
         self.pd = PdParams()
         self.pd.kp, self.pd.kd, self.pd.torque_limit = gains.kp, gains.kd, gains.torque_limit
