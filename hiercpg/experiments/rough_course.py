@@ -114,13 +114,15 @@ def plot(
 
     t = np.array([r["t"] for r in trace])
     base_x = np.array([r["base_x"] for r in trace])
-    fig, axes = plt.subplots(2 * len(legs), 1, figsize=(9, 2.0 * 2 * len(legs)), sharex=True)
+    fig, axes = plt.subplots(2 * len(legs), 1, figsize=(9, 2.0 * 2 * len(legs) + 0.6), sharex=True)
+    shaded: list[str] = []
     for k, (leg, axis) in enumerate((leg, axis) for leg in legs for axis in ("z", "x")):
         ax = axes[k]
         for kind, start, end in spans:
             inside = (base_x >= start) & (base_x < end)
             if kind in SEGMENT_COLORS and inside.any():
                 ax.axvspan(t[inside][0], t[inside][-1], color=SEGMENT_COLORS[kind], alpha=0.2, lw=0)
+                shaded += [kind] if kind not in shaded else []
         spinal = np.array([r[f"{leg}_{axis}_spinal"] for r in trace])
         desc = np.array([r[f"{leg}_{axis}_desc"] for r in trace])
         ax.plot(t, spinal, color="darkorange", lw=1, label="spinal")
@@ -130,15 +132,15 @@ def plot(
         ax.grid(alpha=0.3)
     from matplotlib.patches import Patch
 
-    shaded = [k for k in SEGMENT_COLORS if any(kind == k for kind, _, _ in spans)]
     handles, _ = axes[0].get_legend_handles_labels()
     keys = [Patch(color=SEGMENT_COLORS[k], alpha=0.2, label=k.replace("_", " ")) for k in shaded]
-    axes[0].legend(handles=handles + keys, fontsize=7, ncol=3 + len(keys), loc="upper left")
+    # Above the panels, so that no trace is hidden; the shading key lists only the segments reached.
+    fig.legend(handles=handles + keys, fontsize=7, ncol=3 + len(keys), loc="upper center", bbox_to_anchor=(0.5, 0.96))
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(
         f"rough course at {vx} m/s: foot targets of {', '.join(legs)} (shading: where the trunk was)", fontsize=9
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
     save_figure(fig, path)
 
 
