@@ -38,11 +38,6 @@ def build_model(cfg: EnvCfg, terrain: Terrain) -> mujoco.MjModel:
     return spec.compile()
 
 
-BUFFER_OVERFLOW_BITS = 511
-"""MJWarp overflow bits that mean dropped contacts or constraints (NEFC .. EPA_HORIZON); the ITERATIONS
-and LS_ITERATIONS bits only say that the solver used its whole iteration budget."""
-
-
 class StepOutputs(NamedTuple):
     """What the post-physics block hands on (static tensors when it is replayed as a graph)."""
 
@@ -98,7 +93,6 @@ class LeggedEnv(VecEnv):
         commands = cfg.commands
         ranges = torch.tensor([commands.vx_range, commands.vy_range, commands.yaw_rate_range], device=device)
         self._command_low, self._command_span = ranges[:, 0], ranges[:, 1] - ranges[:, 0]
-        self._overflow_masks = 1 << torch.arange(12, device=device, dtype=torch.int32)
         self._last_overflow_bits, self._last_overflow_step = 0, -(10**9)
         self.total_steps = 0
         self.recorder = None
@@ -198,8 +192,8 @@ class LeggedEnv(VecEnv):
         """State, terminations, rewards and episode statistics; curriculum and courses of the envs done."""
         self.episode_length_buf += 1
         self.state = self._refresh_state()
-        nonfinite, overflow = self._invalid_worlds()
-        overflow_bits = self._overflow_bits()  # before the resets clear them
+        nonfinite, overflow = self.sim.invalid_worlds()
+        overflow_bits = self.sim.overflow_bits()  # before the resets clear them
         invalid = nonfinite | overflow
         terminated = self._check_terminations() | invalid
         time_outs = self.episode_length_buf >= self.max_episode_length
@@ -272,16 +266,6 @@ class LeggedEnv(VecEnv):
         points = base.unsqueeze(1) + yaw_rotate(yaw, self._scan_points_b.expand(self.num_envs, -1, -1))
         return self.terrain.heights(points)
 
-    def _invalid_worlds(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """(non-finite, overflowed) worlds: their physics cannot be trusted, so they are reset."""
-        finite = torch.isfinite(self.sim.qpos).all(dim=1) & torch.isfinite(self.sim.qvel).all(dim=1)
-        return ~finite, (self.sim.overflow_worlds() & BUFFER_OVERFLOW_BITS) != 0
-
-    def _overflow_bits(self) -> torch.Tensor:
-        """OR of the MJWarp overflow bits over all worlds, as a float scalar tensor (no sync)."""
-        bits = (self.sim.overflow_worlds().unsqueeze(1) & self._overflow_masks & BUFFER_OVERFLOW_BITS).ne(0).any(dim=0)
-        return (bits.float() * self._overflow_masks.float()).sum()
-
     def _warn_overflow(self, bits: int) -> None:
         """Report MJWarp buffer overflows with the sizes to raise (at most once per second of env time)."""
         if bits != self._last_overflow_bits or self.total_steps - self._last_overflow_step >= round(1.0 / self.dt):
@@ -331,12 +315,9 @@ class LeggedEnv(VecEnv):
 
     def delay_columns(self, groups: tuple[str, ...]) -> torch.Tensor:
         """(num_obs,) bool: the observation columns of the given sensor groups ("all" = every sensor)."""
-        groups = SENSOR_GROUPS if "all" in groups else groups
-        columns = [c for group in groups for c in self.obs_layout.group_columns(group)]
-        if not columns:
+        mask = self.obs_layout.group_mask(SENSOR_GROUPS if "all" in groups else groups)
+        if not mask.any():
             raise ValueError(f"no observation term belongs to the delayed groups {groups}")
-        mask = torch.zeros(self.num_obs, dtype=torch.bool, device=self.device)
-        mask[columns] = True
         return mask
 
     def set_delays(

@@ -118,6 +118,12 @@ class ObservationLayout:
         """(N, size) scaled, noise-free observation."""
         return torch.cat([term.function(state) * term.scale for term in self.terms], dim=1)
 
+    def group_mask(self, groups: Sequence[str]) -> torch.Tensor:
+        """(size,) bool: the columns of the terms of these sensor groups."""
+        mask = torch.zeros(self.size, dtype=torch.bool, device=self.noise_vec.device)
+        mask[[c for group in groups for c in self.group_columns(group)]] = True
+        return mask
+
     def group_columns(self, group: str) -> list[int]:
         """Columns belonging to terms of a sensor group."""
         return [c for t in self.terms if t.group == group for c in range(*self.slices[t.name].indices(self.size))]

@@ -28,6 +28,11 @@ OVERFLOW_HINTS = {
 }
 
 
+BUFFER_OVERFLOW_BITS = 511
+"""MJWarp overflow bits that mean dropped contacts or constraints (NEFC .. EPA_HORIZON); the ITERATIONS
+and LS_ITERATIONS bits only say that the solver used its whole iteration budget."""
+
+
 @dataclass(frozen=True)
 class SimulationCfg:
     """MuJoCo Warp buffer sizes and graph use."""
@@ -77,6 +82,7 @@ class Simulation:
         self.time = view(self.data.time)
         self._reset_mask_t = view(self._reset_mask)
         self._overflow = view(self.data.overflow)
+        self._overflow_masks = 1 << torch.arange(12, device=device, dtype=torch.int32)
         self._graph: wp.Graph | None = None
         self._reset_graph: wp.Graph | Callable[[], None] | None = None
         self._substeps: Callable[[], None] | None = None
@@ -154,6 +160,16 @@ class Simulation:
     def overflow_worlds(self) -> torch.Tensor:
         """(N,) int bitmask of MJWarp overflow bits per world (cleared by reset)."""
         return self._overflow
+
+    def invalid_worlds(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(non-finite, overflowed) (N,) bools: worlds whose physics cannot be trusted (callers reset them)."""
+        finite = torch.isfinite(self.qpos).all(dim=1) & torch.isfinite(self.qvel).all(dim=1)
+        return ~finite, (self._overflow & BUFFER_OVERFLOW_BITS) != 0
+
+    def overflow_bits(self) -> torch.Tensor:
+        """OR of the buffer-overflow bits over all worlds, as a float scalar tensor (no host sync)."""
+        bits = (self._overflow.unsqueeze(1) & self._overflow_masks & BUFFER_OVERFLOW_BITS).ne(0).any(dim=0)
+        return (bits.float() * self._overflow_masks.float()).sum()
 
     def describe_overflow(self, bits: int) -> str:
         """Human-readable overflow bits with the buffer sizes to raise."""
