@@ -137,8 +137,8 @@ def _print_summary(runner, env, task: str, run_dir: Path, seconds: float) -> Non
         print(f"hiercpg: final checkpoint {models[-1]}", flush=True)
     rewards, lengths = runner.logger.rewbuffer, runner.logger.lenbuffer
     if rewards:
-        fall = env.last_episode_log.get("Episode_Termination/fall")
-        falls = f", {100 * float(fall):.0f} % of the last episodes ended in a fall" if fall is not None else ""
+        ended, fell = env.episode_counts.tolist()
+        falls = f"; {100 * fell / ended:.0f} % of the run's {ended:.0f} episodes ended in a fall" if ended else ""
         print(
             f"hiercpg: last {len(rewards)} episodes: mean reward {statistics.mean(rewards):.2f}, "
             f"mean length {statistics.mean(lengths) * env.dt:.1f} s{falls}",

@@ -44,6 +44,8 @@ def test_two_iterations_train_and_write_a_run(first_run: tuple[Path, subprocess.
     assert result.returncode == 0, result.stderr[-2000:]
     assert "Learning iteration 1/2" in result.stdout
     assert "device=cpu" in result.stdout and "num_envs=8" in result.stdout
+    assert "hiercpg: final checkpoint" in result.stdout and "model_1.pt" in result.stdout
+    assert "watch it: python play.py --task a1_spinal --load_run" in result.stdout
     (run,) = list((root / "a1_spinal").iterdir())
     names = {p.name for p in run.iterdir()}
     assert {"config.json", "model_0.pt", "model_1.pt"} <= names

@@ -97,8 +97,8 @@ class LeggedEnv(VecEnv):
         self.total_steps = 0
         self.recorder = None
         """Optional hiercpg.video.EnvRecorder, called after every step."""
-        self.last_episode_log: dict[str, torch.Tensor] = {}
-        """The step log of the last step in which episodes ended (for end-of-run summaries)."""
+        self.episode_counts = torch.zeros(2, device=device)
+        """Episodes ended and, of those, falls, since the env was built (for end-of-run summaries)."""
         self._scan_points_b = None
         if cfg.height_scan is not None:
             grid = torch.cartesian_prod(torch.tensor(cfg.height_scan.x), torch.tensor(cfg.height_scan.y))
@@ -173,8 +173,6 @@ class LeggedEnv(VecEnv):
         count, overflow_bits = out.host_scalars.long().tolist()
         values = out.log_values.clone()  # graph outputs are rewritten next step; the runner keeps these
         log = {name: values[i] for i, name in enumerate(out.log_names) if count > 0 or not name.startswith("Episode")}
-        if count > 0:
-            self.last_episode_log = log
         if overflow_bits:
             self._warn_overflow(overflow_bits)
         self.extras = {"time_outs": out.time_outs.clone(), "log": log}
@@ -422,7 +420,9 @@ class LeggedEnv(VecEnv):
         for name, sums in self.episode_sums.items():
             stats[f"Episode_Reward/{name}"] = (sums * done).sum() / denominator / self.cfg.episode_length_s
             sums.mul_(1.0 - done)
-        timed_out = (time_outs.float() * done).sum() / denominator
+        timed_out_count = (time_outs.float() * done).sum()
+        self.episode_counts.add_(torch.stack([count, count - timed_out_count]))
+        timed_out = timed_out_count / denominator
         stats["Episode_Termination/time_out"] = timed_out
         stats["Episode_Termination/fall"] = 1.0 - timed_out
         return count, stats
