@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -96,3 +97,30 @@ def test_resume_from_another_tasks_checkpoint_is_refused(tmp_path: Path) -> None
     assert result.returncode == 2
     assert "is for task 'a1_descending', not 'a1_spinal'" in result.stderr
     assert not (tmp_path / "logs").exists()
+
+
+def test_sigterm_saves_a_checkpoint_before_exiting(tmp_path: Path) -> None:
+    import signal
+
+    command = [sys.executable, str(ROOT_DIR / "train.py"), "--num_envs", "4", "--max_iterations", "1000"]
+    command += ["--device", "cpu", "--log_root", str(tmp_path)]
+    process = subprocess.Popen(
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT_DIR,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    output = []
+    for line in process.stdout:  # type: ignore[union-attr]
+        output.append(line)
+        if "first iteration finished" in line:
+            process.send_signal(signal.SIGTERM)
+            break
+    rest, _ = process.communicate(timeout=300)
+    text = "".join(output) + rest
+    assert process.returncode == 0, text[-2000:]
+    assert "hiercpg: interrupted; saved" in text and "--resume --load_run" in text
+    (run,) = list((tmp_path / "a1_spinal").iterdir())
+    assert any(p.name.startswith("model_") for p in run.iterdir())
