@@ -32,14 +32,19 @@ CLIMB_REWARDS = tuple(
 
 
 def env_cfg() -> DescendingEnvCfg:
-    """a1_descending with wider, zero-centred offsets, a scan over the hind feet and a real action penalty."""
+    """a1_descending with wider, zero-centred offsets, a scan over the hind feet and a real action penalty;
+    16384 envs on a GPU (the curriculum env ran 654-710 k policy steps/s there on an H100, 4x 4096's PPO rate)."""
     return dataclasses.replace(
-        DescendingEnvCfg(), offsets=CLIMB_OFFSETS, height_scan=CLIMB_SCAN, rewards=RewardCfg(terms=CLIMB_REWARDS)
+        DescendingEnvCfg(),
+        num_envs=16384,
+        offsets=CLIMB_OFFSETS,
+        height_scan=CLIMB_SCAN,
+        rewards=RewardCfg(terms=CLIMB_REWARDS),
     )
 
 
 def train_cfg() -> TrainCfg:
-    """Phase 2's PPO, init std 0.5; 16384 envs on a GPU (pass --num_envs 16384)."""
+    """Phase 2's PPO, init std 0.5."""
     return TrainCfg(
         experiment_name="a1_descending_climb",
         max_iterations=1500,
