@@ -23,7 +23,7 @@ from hiercpg.rl.checkpoints import CheckpointError, checkpoint_from_flags
 def main(argv: list[str] | None = None) -> dict:
     """Play the policy; returns the final statistics."""
     parser = ArgumentParser(prog="play.py", description=__doc__)
-    add_legged_gym_args(parser)
+    add_legged_gym_args(parser, training=False)
     parser.add_argument("--duration", type=float, default=10.0, help="seconds to run")
     parser.add_argument("--vx", type=float, default=1.0, help="commanded forward speed [m/s]")
     parser.add_argument("--export", action="store_true", help="also export the controller (see hiercpg.export)")
@@ -76,6 +76,10 @@ def _play(args) -> dict:
         require_video_support()
     path = resolve_policy_path(task.name, args.load_run, args.checkpoint)
     device = resolve_device(args.device)
+    if args.seed is not None:
+        import torch
+
+        torch.manual_seed(args.seed)
     base = task.make_env_cfg()
     if args.course is not None:
         from hiercpg.envs.descending_env import DescendingEnvCfg

@@ -48,23 +48,26 @@ def positive_int(text: str) -> int:
     return value
 
 
-def add_legged_gym_args(parser: argparse.ArgumentParser) -> None:
-    """legged_gym's flags: --task --num_envs --seed --max_iterations --resume --load_run --checkpoint ..."""
+def add_legged_gym_args(parser: argparse.ArgumentParser, training: bool = True) -> None:
+    """legged_gym's flags: --task --num_envs --seed --max_iterations --resume --load_run --checkpoint ...
+    (training=False: only those that playing a policy uses)."""
     parser.add_argument("--task", default="a1_spinal", help="registered task name")
     parser.add_argument("--num_envs", type=positive_int, help="parallel environments")
     parser.add_argument("--seed", type=int, help="random seed")
-    parser.add_argument("--max_iterations", type=positive_int, help="PPO iterations")
-    parser.add_argument("--resume", action="store_true", help="resume from a checkpoint of an earlier run")
+    if training:
+        parser.add_argument("--max_iterations", type=positive_int, help="PPO iterations")
+        parser.add_argument("--resume", action="store_true", help="resume from a checkpoint of an earlier run")
     parser.add_argument("--load_run", help="run folder to resume/play from (default: the newest)")
     parser.add_argument("--checkpoint", help="model_<N>.pt number, or a path to a checkpoint file")
     parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
     parser.add_argument(
         "--headless",
         action="store_true",
-        help="accepted for legged_gym compatibility; hiercpg never opens a window while training",
+        help="accepted for legged_gym compatibility; hiercpg never opens a window unless play.py --viewer",
     )
-    parser.add_argument("--run_name", default="", help="suffix of the run folder")
-    parser.add_argument("--experiment_name", help="folder under logs/ (default: the task's)")
+    if training:
+        parser.add_argument("--run_name", default="", help="suffix of the run folder")
+        parser.add_argument("--experiment_name", help="folder under logs/ (default: the task's)")
 
 
 def read_json(path: Path, what: str) -> object:

@@ -201,3 +201,5 @@ def test_experiments_write_into_a_fresh_run_folder_unless_told(tmp_path: Path, m
     told = parse_experiment_args(parser, ["--out", str(tmp_path / "mine"), "--task", "a1_descending_climb"], "x")
     assert told.out == tmp_path / "mine" and told.checkpoint.endswith("a1_descending_climb.pt")
     assert told.base_cfg.offsets.z_range == (-0.08, 0.20)
+    raised = parse_experiment_args(parser, ["--out", str(tmp_path / "b"), "--nconmax", "80", "--njmax", "256"], "x")
+    assert (raised.base_cfg.sim.nconmax, raised.base_cfg.sim.njmax) == (80, 256)

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 
 from hiercpg import committed_policy
-from hiercpg.cli import ArgumentParser
+from hiercpg.cli import ArgumentParser, positive_int
 from hiercpg.cpg import LEG_NAMES
 from hiercpg.envs.config import InitStateCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
@@ -32,6 +32,10 @@ def experiment_parser(prog: str, description: str | None) -> ArgumentParser:
     parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
     parser.add_argument("--json", action="store_true", help="one JSON object per row")
     parser.add_argument("--seed", type=int, default=0, help="seed of the start positions and terrain draws")
+    parser.add_argument("--nconmax", type=positive_int, help="MuJoCo Warp contacts per world (default: the task's)")
+    parser.add_argument(
+        "--njmax", type=positive_int, help="MuJoCo Warp constraint rows per world (default: the task's)"
+    )
     parser.add_argument(
         "--out",
         type=Path,
@@ -57,6 +61,9 @@ def parse_experiment_args(parser: ArgumentParser, argv: list[str] | None, experi
     args.base_cfg = task.make_env_cfg()
     if not isinstance(args.base_cfg, DescendingEnvCfg):
         fail(f"task '{args.task}' is not a hierarchical (descending) task")
+    buffers = {k: v for k, v in (("nconmax", args.nconmax), ("njmax", args.njmax)) if v is not None}
+    if buffers:  # a warning "... overflowed (raise nconmax)" names what to raise
+        args.base_cfg = dataclasses.replace(args.base_cfg, sim=dataclasses.replace(args.base_cfg.sim, **buffers))
     args.checkpoint = args.checkpoint or str(committed_policy(task.name))
     torch.manual_seed(args.seed)
     args.out = args.out if args.out is not None else new_run_dir(LOGS_DIR / "experiments" / experiment)
