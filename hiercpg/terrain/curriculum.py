@@ -132,13 +132,16 @@ class CurriculumTerrain:
         x, y = points[..., 0], points[..., 1]
         index = self._column_index(x).clamp(min=0)
         on_walkway = y.abs() < self.cfg.half_width
-        heights = torch.full_like(x, -torch.inf)
-        for candidate in (index, (index - 1).clamp(min=0)):
-            column = torch.gather(self.columns, 1, candidate.unsqueeze(-1).expand(*candidate.shape, 3))
-            top = torch.where(y >= 0.0, column[..., 1], column[..., 2])
-            inside = (x >= column[..., 0]) & (x < column[..., 0] + self.cfg.courses.column_length) & on_walkway
-            heights = torch.maximum(heights, torch.where(inside, top, -torch.inf))
-        column = torch.gather(self.columns, 1, index.unsqueeze(-1).expand(*index.shape, 3))
+        column, previous = (
+            torch.gather(self.columns, 1, i.unsqueeze(-1).expand(*i.shape, 3))
+            for i in (index, (index - 1).clamp(min=0))
+        )
+
+        def top_where_inside(c: torch.Tensor) -> torch.Tensor:
+            inside = (x >= c[..., 0]) & (x < c[..., 0] + self.cfg.courses.column_length) & on_walkway
+            return torch.where(inside, torch.where(y >= 0.0, c[..., 1], c[..., 2]), -torch.inf)
+
+        heights = torch.maximum(top_where_inside(column), top_where_inside(previous))
         pit = torch.maximum(column[..., 1], column[..., 2]) - self.cfg.pit_depth
         heights = torch.where(torch.isfinite(heights), heights, pit)
         return heights.squeeze(1) if single else heights
@@ -193,7 +196,7 @@ class CurriculumTerrain:
                     draw = torch.randint(0, saved.numel(), (int(mine.sum()),), device=self.device)
                     self.levels[mine] = saved[draw]
         self.levels.clamp_(0, self.cfg.num_levels - 1)
-        self.columns[:] = self._courses_of(self.types, self.levels, self.variants)
+        self._refresh_columns()
 
     def pin(self, kind: str, level: int) -> None:
         """Put every env on one terrain type and level (play, inspection); the curriculum then moves them."""
@@ -203,6 +206,10 @@ class CurriculumTerrain:
             raise ValueError(f"level must be in 0..{self.cfg.num_levels - 1} (got {level})")
         self.types.fill_(TERRAIN_TYPES.index(kind))
         self.levels.fill_(level)
+        self._refresh_columns()
+
+    def _refresh_columns(self) -> None:
+        """Every env's course columns from its (type, level, variant)."""
         self.columns[:] = self._courses_of(self.types, self.levels, self.variants)
 
     def describe(self, env: int) -> str:
