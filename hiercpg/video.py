@@ -180,21 +180,23 @@ class EnvRecorder:
         self.clip_start = 0
         self.written: list[Path] = []
         self.resets = [0] * len(self.robots)
-        """Episodes of each recorded robot that ended (falls and time-outs) since recording began."""
+        """Episodes of each recorded robot that ended (falls and time-outs) since its clip began."""
 
     def after_step(self, env) -> None:
         """every_steps = 0 records one clip from the first step; otherwise a clip starts every every_steps."""
         step = env.total_steps
-        for k, robot in enumerate(self.robots):
-            self.resets[k] += int(env.episode_length_buf[robot] == 0)
         due = not self.written if self.every_steps <= 0 else (step - 1) % self.every_steps == 0
         if self.clip is None and due:
             self.renderer = self.renderer or TiledRenderer(self.model, len(self.robots))
             filename = f"{self.name}.mp4" if self.every_steps <= 0 else f"{self.name}_{step:08d}.mp4"
             self.clip = Mp4Writer(self.folder / filename, self.fps, self.renderer.width, self.renderer.height)
             self.clip_start = step
+            self.resets = [0] * len(self.robots)
         if self.clip is None:
             return
+        # Counted only while a clip records: between clips (training) the recorder reads nothing back.
+        ended = (env.episode_length_buf[self.robots] == 0).tolist()
+        self.resets = [count + int(e) for count, e in zip(self.resets, ended, strict=True)]
         if (step - self.clip_start) % self.stride == 0:
             self.copy_state(env)
             self.clip.write(self.renderer.render(self.datas, self.labels(env)))
