@@ -70,6 +70,12 @@ def add_legged_gym_args(parser: argparse.ArgumentParser, training: bool = True) 
         parser.add_argument("--experiment_name", help="folder under logs/ (default: the task's)")
 
 
+def first_line(error: BaseException, limit: int | None = 160) -> str:
+    """The first line of an exception's message (shortened to `limit` characters), for one-line errors."""
+    lines = str(error).strip().splitlines()
+    return lines[0][:limit] if lines else ""
+
+
 def read_json(path: Path, what: str) -> object:
     """A JSON file's content, or a UsageError naming `what` it should have been."""
     if not path.is_file():

@@ -25,7 +25,7 @@ import warp as wp
 from tensordict import TensorDict
 
 from hiercpg import A1_XML
-from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int
+from hiercpg.cli import ArgumentParser, UsageError, fail, first_line, positive_int
 from hiercpg.controller import CpgController, read_metadata
 from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, CpgCfg, LegGeometry
 from hiercpg.envs.config import TerminationCfg
@@ -80,7 +80,7 @@ class MujocoA1:
         try:
             spec = mujoco.MjSpec.from_file(str(xml))
         except Exception as error:  # MuJoCo's parser: "could not find decoder for resource", XML errors
-            reason = (str(error).strip().splitlines() or [""])[0][:160]
+            reason = first_line(error)
             raise ValueError(f"model '{xml}' is not a MuJoCo MJCF (.xml) file that MuJoCo can load: {reason}") from None
         self.model = self._compile_with_floor(spec)
         self.model.opt.timestep = physics_dt
@@ -172,8 +172,7 @@ def run_speed(
 ) -> dict:
     """Run `trials` episodes at one commanded speed; same figures as hiercpg.eval."""
     dt = metadata["physics_dt"] * metadata["decimation"]
-    cpg_cfg = CpgCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in metadata["cpg"].items()})
-    legs = LegGeometry(**{k: tuple(v) if isinstance(v, list) else v for k, v in metadata["leg_geometry"].items()})
+    cpg_cfg, legs = _from_json(CpgCfg, metadata["cpg"]), _from_json(LegGeometry, metadata["leg_geometry"])
     cpg = CentralPatternGenerator(
         1, cpg_cfg, PdGains(**metadata["pd"]), metadata["physics_dt"], metadata["decimation"], "cpu", legs
     )
@@ -241,6 +240,11 @@ def run_speed(
     mean_vx = float(np.mean(velocities)) if velocities else math.nan
     abs_err = float(np.mean(np.abs(np.array(velocities) - vx))) if velocities else math.nan
     return {"vx": vx, "mean_vx": round(mean_vx, 4), "abs_err": round(abs_err, 4), "falls": falls, "num_envs": trials}
+
+
+def _from_json(cls: type, values: dict) -> object:
+    """A frozen config dataclass from its JSON form (JSON lists back to the tuples the dataclass holds)."""
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
 
 
 def _terms(metadata: dict) -> list:

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import torch
 
+from hiercpg.cli import first_line
+
 
 class CheckpointError(ValueError):
     """A checkpoint is missing, unsafe, corrupt or made for another task."""
@@ -36,10 +38,10 @@ def load_tensors(path: str | Path, map_location: str = "cpu") -> object:
     try:
         return torch.load(path, map_location=map_location, weights_only=True)
     except pickle.UnpicklingError as error:
-        first_line = str(error).strip().splitlines()[0] if str(error).strip() else "unsafe content"
-        raise CheckpointError(f"refusing to load '{path}': not a plain-tensor checkpoint ({first_line})") from None
+        reason = first_line(error, limit=None) or "unsafe content"
+        raise CheckpointError(f"refusing to load '{path}': not a plain-tensor checkpoint ({reason})") from None
     except Exception as error:  # corrupt zip, truncated file, wrong format: the first line, shortened
-        reason = (str(error).strip().splitlines() or [""])[0][:160]
+        reason = first_line(error)
         raise CheckpointError(
             f"cannot read checkpoint '{path}' (truncated or not a torch file): {type(error).__name__}: {reason}"
         ) from None
