@@ -65,7 +65,7 @@ def export(
         cfg = dataclasses.replace(cfg, spinal_checkpoint=spinal_checkpoint)
     env = task.env_class(cfg, device)
     actor = task_policy(task, env, str(checkpoint), device)
-    offset_map = getattr(env, "offset_map", None)
+    offset_map = env.offset_map
     spinal, descending = (env.spinal_actor, actor) if offset_map is not None else (actor, None)
     num_spinal_obs = spinal.obs_dim
     controller = CpgController(
@@ -146,7 +146,7 @@ def _metadata(task: str, env, num_spinal_obs: int, train_cfg) -> dict:
         "observation_clip": cfg.observations.clip,
         "outputs": OUTPUTS_HIERARCHY if num_spinal_obs < env.num_obs else OUTPUTS_SPINAL,
         "spinal_action_map": env.spinal_map.describe(),
-        "offset_action_map": env.offset_map.describe() if hasattr(env, "offset_map") else None,
+        "offset_action_map": env.offset_map.describe() if env.offset_map is not None else None,
         "cpg": dataclasses.asdict(cfg.cpg),
         "pd": dataclasses.asdict(cfg.pd),
         "leg_geometry": dataclasses.asdict(env.cpg.legs),

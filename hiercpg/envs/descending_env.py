@@ -16,7 +16,7 @@ from hiercpg import committed_policy
 from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
 from hiercpg.envs.config import SPINAL_REWARDS, EnvCfg, HeightScanCfg, InitStateCfg, ObservationCfg, RewardCfg
-from hiercpg.envs.legged_env import LeggedEnv
+from hiercpg.envs.legged_env import LeggedEnv, policy_contract
 from hiercpg.policies import ActionMap, offset_blocks
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import load_actor
@@ -78,7 +78,6 @@ class DescendingEnv(LeggedEnv):
         super().__init__(cfg, device)
         offsets = offset_blocks(cfg.offsets.x_range, cfg.offsets.z_range)
         self.offset_map = ActionMap(offsets, cfg.offsets.action_scale).to(device)
-        spinal_contract = {"action_map": self.spinal_map.describe(), "height_scan": None}
         self.spinal_actor = load_actor(
             cfg.spinal_checkpoint,
             self._obs,
@@ -87,12 +86,9 @@ class DescendingEnv(LeggedEnv):
             spinal_train_cfg or TrainCfg(),
             "a1_spinal",
             device,
-            spinal_contract,
+            policy_contract(self.spinal_map, None),
         )
         self.spinal_actor.requires_grad_(False)
-
-    def policy_contract(self) -> dict:
-        return {**super().policy_contract(), "action_map": self.offset_map.describe()}
 
     def _apply_actions(self, actions: torch.Tensor) -> None:
         """The frozen spinal actor sets mu, nu; the learned raw output (N, 8) sets x_off, z_off."""

@@ -20,7 +20,7 @@ from tensordict import TensorDict
 from hiercpg import RESOURCES_DIR
 from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, LEG_SIDES, inverse_kinematics
 from hiercpg.delays import SENSOR_GROUPS, ObservationDelays
-from hiercpg.envs.config import EnvCfg
+from hiercpg.envs.config import EnvCfg, HeightScanCfg
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import RobotState, make_robot_state
 from hiercpg.math import quat_from_euler, quat_to_euler, yaw_rotate
@@ -36,6 +36,13 @@ def build_model(cfg: EnvCfg, terrain: Terrain) -> mujoco.MjModel:
     spec.option.timestep = cfg.physics_dt
     terrain.add_to_spec(spec)
     return spec.compile()
+
+
+def policy_contract(action_map: ActionMap, height_scan: HeightScanCfg | None) -> dict:
+    """What a policy was trained against beyond its sizes: its action map and height scan. Saved with every
+    checkpoint and actor file; loading a policy into an env with another contract is refused."""
+    scan = None if height_scan is None else {"x": list(height_scan.x), "y": list(height_scan.y)}
+    return {"action_map": action_map.describe(), "height_scan": scan}
 
 
 class StepOutputs(NamedTuple):
@@ -75,6 +82,8 @@ class LeggedEnv(VecEnv):
         self.cpg = CentralPatternGenerator(self.num_envs, cfg.cpg, cfg.pd, physics_dt, cfg.decimation, device)
         rhythm = rhythm_blocks(cfg.cpg.amplitude_range, cfg.cpg.frequency_range_hz)
         self.spinal_map = ActionMap(rhythm, cfg.action_scale).to(device)
+        self.offset_map: ActionMap | None = None
+        """The descending policy's action map (hierarchical envs); None in phase 1."""
         self.default_joint_pos = self._nominal_joint_pos()
         self._foot_sensor_cols = self._foot_sensor_columns()
         self._trunk_contact_col = self.sim.sensor_slice("trunk_contact").start
@@ -328,13 +337,9 @@ class LeggedEnv(VecEnv):
             graph.invalidate()  # the captured work read the tensors replaced here
 
     def policy_contract(self) -> dict:
-        """What a policy for this env was trained against beyond the sizes: its action map and height scan.
-        Saved with every checkpoint and actor file; loading a policy with another contract is refused."""
-        scan = self.cfg.height_scan
-        return {
-            "action_map": self.spinal_map.describe(),
-            "height_scan": None if scan is None else {"x": list(scan.x), "y": list(scan.y)},
-        }
+        """What this env's learned policy was trained against beyond the sizes (policy_contract())."""
+        learned = self.offset_map if self.offset_map is not None else self.spinal_map
+        return policy_contract(learned, self.cfg.height_scan)
 
     def training_state(self) -> dict[str, torch.Tensor]:
         """Env state that training depends on and a resumed run must continue (the terrain levels)."""
