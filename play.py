@@ -91,10 +91,13 @@ def _play(args) -> dict:
         base = course_env_cfg(load_course(args.course)[0], base)
     if args.viewer and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise UsageError("--viewer needs a display (DISPLAY is not set); --video records a clip headless")
+    if args.terrain is not None:
+        from hiercpg.terrain import CurriculumTerrainCfg
+
+        if not isinstance(base.terrain, CurriculumTerrainCfg) or args.course is not None:
+            raise UsageError(f"--terrain needs a curriculum task (a1_descending*) without --course, not '{task.name}'")
     env = task.env_class(eval_env_cfg(base, args.num_envs, args.vx, args.duration), device)
     if args.terrain is not None:
-        if not hasattr(env.terrain, "pin") or args.course is not None:
-            raise UsageError(f"--terrain needs a curriculum task (a1_descending*) without --course, not '{task.name}'")
         env.terrain.pin(args.terrain, args.level)
         env.restart_all()
     actor = task_policy(task, env, str(path), device)

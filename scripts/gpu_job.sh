@@ -10,7 +10,7 @@
 # - A warp kernel cache carried as .gpu/warp_cache.tgz is unpacked first (saves ~80 s of compiles), and
 #   the cache is packed back into $OUT/warp_cache.tgz at the end, for the next machine.
 # - Helpers: newest_model TASK (the newest run's highest model_<N>.pt under logs/TASK/),
-#   keep_run TASK (that run's config, events, train log and newest checkpoint into $RES/run_TASK/, to
+#   keep_run TASK (that run's config, events and newest checkpoint into $RES/run_TASK/, to
 #   carry back with --resume on a fresh machine).
 set -uo pipefail
 export PYTHONUNBUFFERED=1

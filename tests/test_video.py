@@ -114,7 +114,7 @@ def test_video_without_pyav_is_a_one_line_error_before_anything_is_built(monkeyp
         require_video_support()
 
 
-def test_play_walks_a_course_file_and_refuses_it_for_a_flat_task() -> None:
+def test_play_walks_a_course_file_and_refuses_course_and_terrain_for_a_flat_task() -> None:
     def play(*args: str) -> subprocess.CompletedProcess:
         command = [sys.executable, str(ROOT_DIR / "play.py"), "--num_envs", "2", "--duration", "0.3", "--device", "cpu"]
         return subprocess.run([*command, *args], capture_output=True, text=True, cwd=ROOT_DIR, timeout=600)
@@ -125,3 +125,5 @@ def test_play_walks_a_course_file_and_refuses_it_for_a_flat_task() -> None:
     assert "play: done: 2 robots" in walked.stdout
     flat = play("--task", "a1_spinal", "--course", course)
     assert flat.returncode == 2 and "--course needs a hierarchical task" in flat.stderr
+    pinned_flat = play("--task", "a1_spinal", "--terrain", "gaps")
+    assert pinned_flat.returncode == 2 and "--terrain needs a curriculum task" in pinned_flat.stderr
