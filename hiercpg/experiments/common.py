@@ -117,15 +117,15 @@ def hierarchy_env(
     return DescendingEnv(cfg, device)
 
 
-def descending_policy(env: DescendingEnv, checkpoint: str | Path, device: str):
-    """The trained descending actor, reading the env's 'policy' group."""
+def descending_policy(env: DescendingEnv, checkpoint: str | Path, device: str, task: str = "a1_descending"):
+    """The trained descending actor of `task`, reading the env's 'policy' group."""
     return load_actor(
         checkpoint,
         env.get_observations(),
         ["policy"],
         env.num_actions,
         TrainCfg(),
-        "a1_descending",
+        task,
         device,
         env.policy_contract(),
     )

@@ -82,6 +82,7 @@ def run_terrain(
     trials: int,
     device: str,
     base: DescendingEnvCfg | None = None,
+    task: str = "a1_descending",
 ) -> tuple[list[dict], float]:
     """All conditions x delays x trials on one terrain; returns rows and the mean gait period [s]."""
     columns = course(terrain)
@@ -101,7 +102,7 @@ def run_terrain(
     ).repeat_interleave(trials, dim=0)
     to_spinal = torch.tensor([p == "spinal" for p, _, _ in grid], device=device).repeat_interleave(trials)
     env.set_delays(steps, columns_mask, to_spinal, ~to_spinal & (steps > 0))
-    policy = descending_policy(env, checkpoint, device)
+    policy = descending_policy(env, checkpoint, device, task)
     frequency = []  # the undelayed robots' CPG frequency, for the gait period
     reached, fell = walk_course(
         env, policy, duration, course_end, lambda step, reached, fell: frequency.append(env.cpg.nu[:trials].mean())
@@ -176,7 +177,15 @@ def main(argv: list[str] | None = None) -> list[dict]:
         steps = [d // 10 for d in args.delays_ms]
         for terrain in args.terrains:
             terrain_rows, period = run_terrain(
-                terrain, args.checkpoint, args.spinal_checkpoint, args.vx, steps, args.trials, device, args.base_cfg
+                terrain,
+                args.checkpoint,
+                args.spinal_checkpoint,
+                args.vx,
+                steps,
+                args.trials,
+                device,
+                args.base_cfg,
+                args.task,
             )
             rows += terrain_rows
             for row in terrain_rows:

@@ -44,11 +44,12 @@ def run_speed(
     device: str,
     trace_foot: bool,
     base: DescendingEnvCfg | None = None,
+    task: str = "a1_descending",
 ) -> tuple[dict, list[dict], list[dict]]:
     """One speed: the summary row, the mean velocity over time, and robot 0's FR foot trace (if asked)."""
     cfg = dataclasses.replace(base or DescendingEnvCfg(), terrain=FlatTerrainCfg())
     env = hierarchy_env(cfg, num_envs, vx, DURATION, device, spinal)
-    policy = descending_policy(env, checkpoint, device)
+    policy = descending_policy(env, checkpoint, device, task)
     trace = FootTrace(env, 0, ("FR",))
     velocity = []
     fell = torch.zeros(num_envs, dtype=torch.bool, device=device)
@@ -138,6 +139,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 device,
                 trace_foot=vx == foot_vx,
                 base=args.base_cfg,
+                task=args.task,
             )
             foot = trace or foot
             rows.append(row)

@@ -63,6 +63,7 @@ def run_speed(
     device: str,
     spans: list[tuple[str, float, float]],
     trace_legs: tuple[str, ...] = (),
+    task: str = "a1_descending",
 ) -> tuple[dict, list[dict]]:
     """Trials at one speed; returns the row and (if trace_legs) trial 0's foot trace.
 
@@ -71,7 +72,7 @@ def run_speed(
     course_end = cfg.terrain.course_end
     duration = (course_end - cfg.terrain.courses.column_length) / vx * 1.5 + 4.0
     env = hierarchy_env(cfg, trials, vx, duration, device, spinal)
-    policy = descending_policy(env, checkpoint, device)
+    policy = descending_policy(env, checkpoint, device, task)
     trace = FootTrace(env, 0, trace_legs) if trace_legs else None
     furthest = env.state.base_pos_w[:, 0].clone()
 
@@ -162,7 +163,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         for vx in args.vx:
             legs = ("FR", "RL") if vx == traced_vx else ()
             row, rows_trace = run_speed(
-                cfg, args.checkpoint, args.spinal_checkpoint, vx, args.trials, device, spans, legs
+                cfg, args.checkpoint, args.spinal_checkpoint, vx, args.trials, device, spans, legs, args.task
             )
             trace = rows_trace or trace
             rows.append(row)
