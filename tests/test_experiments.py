@@ -10,10 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from tensordict import TensorDict
 
 from hiercpg import ROOT_DIR
-from hiercpg.experiments.common import outcome
+from hiercpg.experiments.common import descending_policy, outcome
 from hiercpg.experiments.rough_course import DEFAULT_COURSE, load_course
+from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.terrain import CurriculumTerrainCfg
 from hiercpg.terrain.courses import course_from_segments
 from tests.conftest import random_actor_file
@@ -167,6 +169,26 @@ def test_delay_command_runs_every_condition_in_one_batch(random_policies: tuple[
     assert (tmp_path / "out" / "delays.png").is_file()
     bad = run_module("hiercpg.experiments.delays", "--checkpoint", str(random_policies[1]), "--delays_ms", "15")
     assert bad.returncode == 2 and "multiples of the 10 ms" in bad.stderr
+
+
+class _ObsOnlyEnv:
+    """What descending_policy reads from an env: its observations, action count and policy contract."""
+
+    num_actions = 8
+
+    def get_observations(self) -> TensorDict:
+        return TensorDict({"policy": torch.zeros(1, 251)}, batch_size=[1])
+
+    def policy_contract(self) -> None:
+        return None
+
+
+def test_experiments_load_the_policy_of_the_task_they_are_given(tmp_path: Path) -> None:
+    random_actor_file(tmp_path / "climb.pt", torch.zeros(1, 251), ["policy"], "a1_descending_climb", 0)
+    actor = descending_policy(_ObsOnlyEnv(), tmp_path / "climb.pt", "cpu", "a1_descending_climb")
+    assert actor(_ObsOnlyEnv().get_observations()).shape == (1, 8)
+    with pytest.raises(CheckpointError, match="is for task 'a1_descending_climb', not 'a1_descending'"):
+        descending_policy(_ObsOnlyEnv(), tmp_path / "climb.pt", "cpu", "a1_descending")
 
 
 def test_segment_at_names_the_segment_that_holds_x() -> None:
