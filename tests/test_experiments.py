@@ -13,7 +13,7 @@ import torch
 from tensordict import TensorDict
 
 from hiercpg import ROOT_DIR
-from hiercpg.experiments.common import descending_policy, outcome
+from hiercpg.experiments.common import PolicySource, descending_policy, outcome
 from hiercpg.experiments.rough_course import DEFAULT_COURSE, load_course
 from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.terrain import CurriculumTerrainCfg
@@ -184,11 +184,18 @@ class _ObsOnlyEnv:
 
 
 def test_experiments_load_the_policy_of_the_task_they_are_given(tmp_path: Path) -> None:
+    from hiercpg.registry import get_task
+
     random_actor_file(tmp_path / "climb.pt", torch.zeros(1, 251), ["policy"], "a1_descending_climb", 0)
-    actor = descending_policy(_ObsOnlyEnv(), tmp_path / "climb.pt", "cpu", "a1_descending_climb")
+
+    def source(name: str) -> PolicySource:
+        task = get_task(name)
+        return PolicySource(task, task.make_env_cfg(), str(tmp_path / "climb.pt"))
+
+    actor = descending_policy(_ObsOnlyEnv(), source("a1_descending_climb"), "cpu")
     assert actor(_ObsOnlyEnv().get_observations()).shape == (1, 8)
     with pytest.raises(CheckpointError, match="is for task 'a1_descending_climb', not 'a1_descending'"):
-        descending_policy(_ObsOnlyEnv(), tmp_path / "climb.pt", "cpu", "a1_descending")
+        descending_policy(_ObsOnlyEnv(), source("a1_descending"), "cpu")
 
 
 def test_segment_at_names_the_segment_that_holds_x() -> None:
@@ -219,9 +226,9 @@ def test_experiments_write_into_a_fresh_run_folder_unless_told(tmp_path: Path, m
     first = parse_experiment_args(parser, [], "rough_course")
     second = parse_experiment_args(parser, [], "rough_course")
     assert first.out.parent == tmp_path / "logs" / "experiments" / "rough_course" and first.out != second.out
-    assert first.checkpoint.endswith("resources/policies/a1_descending.pt")
+    assert first.policy.checkpoint.endswith("resources/policies/a1_descending.pt")
     told = parse_experiment_args(parser, ["--out", str(tmp_path / "mine"), "--task", "a1_descending_climb"], "x")
-    assert told.out == tmp_path / "mine" and told.checkpoint.endswith("a1_descending_climb.pt")
-    assert told.base_cfg.offsets.z_range == (-0.08, 0.20)
+    assert told.out == tmp_path / "mine" and told.policy.checkpoint.endswith("a1_descending_climb.pt")
+    assert told.policy.task.name == "a1_descending_climb" and told.policy.env_cfg.offsets.z_range == (-0.08, 0.20)
     raised = parse_experiment_args(parser, ["--out", str(tmp_path / "b"), "--nconmax", "80", "--njmax", "256"], "x")
-    assert (raised.base_cfg.sim.nconmax, raised.base_cfg.sim.njmax) == (80, 256)
+    assert (raised.policy.env_cfg.sim.nconmax, raised.policy.env_cfg.sim.njmax) == (80, 256)

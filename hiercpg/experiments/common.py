@@ -15,7 +15,7 @@ from hiercpg.cpg import LEG_NAMES
 from hiercpg.envs.config import InitStateCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
 from hiercpg.eval import eval_env_cfg
-from hiercpg.rl.config import TrainCfg
+from hiercpg.registry import Task
 from hiercpg.rl.policy import act, load_actor
 from hiercpg.terrain import CurriculumTerrainCfg
 
@@ -45,9 +45,20 @@ def experiment_parser(prog: str, description: str | None) -> ArgumentParser:
     return parser
 
 
+@dataclasses.dataclass(frozen=True)
+class PolicySource:
+    """The hierarchy an experiment runs: a registered task, its env config (buffers as asked), the
+    descending policy file and the spinal actor it was trained with (None: the config's)."""
+
+    task: Task
+    env_cfg: DescendingEnvCfg
+    checkpoint: str
+    spinal_checkpoint: str | None = None
+
+
 def parse_experiment_args(parser: ArgumentParser, argv: list[str] | None, experiment: str):
     """Parse, seed torch, and pick the output folder: --out, else a fresh run folder under logs/ (the
-    committed results in docs/ are only rewritten when --out names them)."""
+    committed results in docs/ are only rewritten when --out names them). args.policy is the PolicySource."""
     from hiercpg import LOGS_DIR
     from hiercpg.cli import fail
     from hiercpg.registry import get_task
@@ -58,13 +69,14 @@ def parse_experiment_args(parser: ArgumentParser, argv: list[str] | None, experi
         task = get_task(args.task)
     except ValueError as error:
         fail(str(error))
-    args.base_cfg = task.make_env_cfg()
-    if not isinstance(args.base_cfg, DescendingEnvCfg):
+    env_cfg = task.make_env_cfg()
+    if not isinstance(env_cfg, DescendingEnvCfg):
         fail(f"task '{args.task}' is not a hierarchical (descending) task")
     buffers = {k: v for k, v in (("nconmax", args.nconmax), ("njmax", args.njmax)) if v is not None}
     if buffers:  # a warning "... overflowed (raise nconmax)" names what to raise
-        args.base_cfg = dataclasses.replace(args.base_cfg, sim=dataclasses.replace(args.base_cfg.sim, **buffers))
-    args.checkpoint = args.checkpoint or str(committed_policy(task.name))
+        env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, **buffers))
+    checkpoint = args.checkpoint or str(committed_policy(task.name))
+    args.policy = PolicySource(task, env_cfg, checkpoint, args.spinal_checkpoint)
     torch.manual_seed(args.seed)
     args.out = args.out if args.out is not None else new_run_dir(LOGS_DIR / "experiments" / experiment)
     return args
@@ -104,9 +116,16 @@ def outcome(reached: torch.Tensor, fell: torch.Tensor) -> torch.Tensor:
 
 
 def hierarchy_env(
-    cfg: DescendingEnvCfg, num_envs: int, vx: float, duration: float, device: str, spinal_checkpoint: str | None
+    cfg: DescendingEnvCfg,
+    num_envs: int,
+    vx: float,
+    duration: float,
+    device: str,
+    spinal_checkpoint: str | None,
+    env_class: type[DescendingEnv] = DescendingEnv,
 ) -> DescendingEnv:
-    """The descending env at a fixed forward command, without observation noise, longer episodes than the run."""
+    """The descending env (cfg, e.g. on a course) at a fixed forward command, without observation noise,
+    longer episodes than the run."""
     cfg = dataclasses.replace(
         eval_env_cfg(cfg, num_envs, vx, duration),
         init_state=InitStateCfg(
@@ -114,18 +133,25 @@ def hierarchy_env(
         ),
         **({"spinal_checkpoint": spinal_checkpoint} if spinal_checkpoint else {}),
     )
-    return DescendingEnv(cfg, device)
+    return env_class(cfg, device)
 
 
-def descending_policy(env: DescendingEnv, checkpoint: str | Path, device: str, task: str = "a1_descending"):
-    """The trained descending actor of `task`, reading the env's 'policy' group."""
+def source_env(
+    source: PolicySource, cfg: DescendingEnvCfg, num_envs: int, vx: float, duration: float, device: str
+) -> DescendingEnv:
+    """hierarchy_env for the source's task class and spinal actor (cfg: the source's env_cfg, modified)."""
+    return hierarchy_env(cfg, num_envs, vx, duration, device, source.spinal_checkpoint, source.task.env_class)
+
+
+def descending_policy(env: DescendingEnv, source: PolicySource, device: str):
+    """The source's trained descending actor (checked against its task), reading the env's 'policy' group."""
     return load_actor(
-        checkpoint,
+        source.checkpoint,
         env.get_observations(),
         ["policy"],
         env.num_actions,
-        TrainCfg(),
-        task,
+        source.task.make_train_cfg(),
+        source.task.name,
         device,
         env.policy_contract(),
     )

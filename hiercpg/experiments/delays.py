@@ -20,15 +20,15 @@ import numpy as np
 import torch
 
 from hiercpg.cli import UsageError, fail, positive_int, print_row
-from hiercpg.envs.descending_env import DescendingEnvCfg
 from hiercpg.experiments.common import (
+    PolicySource,
     course_env_cfg,
     descending_policy,
     experiment_parser,
-    hierarchy_env,
     outcome,
     parse_experiment_args,
     save_figure,
+    source_env,
     walk_course,
     write_csv,
 )
@@ -74,25 +74,17 @@ def course(terrain: str) -> np.ndarray:
 
 
 def run_terrain(
-    terrain: str,
-    checkpoint: str,
-    spinal: str | None,
-    vx: float,
-    delays: list[int],
-    trials: int,
-    device: str,
-    base: DescendingEnvCfg | None = None,
-    task: str = "a1_descending",
+    terrain: str, source: PolicySource, vx: float, delays: list[int], trials: int, device: str
 ) -> tuple[list[dict], float]:
     """All conditions x delays x trials on one terrain; returns rows and the mean gait period [s]."""
     columns = course(terrain)
-    cfg = course_env_cfg(columns, base)
+    cfg = course_env_cfg(columns, source.env_cfg)
     course_end = cfg.terrain.course_end
     # Row 0 of the grid: no delay (the reference and the gait period); then every condition and delay.
     grid = [("none", "none", 0)] + [(p, g, d) for (p, g), d in itertools.product(CONDITIONS, delays)]
     num_envs = len(grid) * trials
     duration = course_end / vx * 1.5 + 3.0
-    env = hierarchy_env(cfg, num_envs, vx, duration, device, spinal)
+    env = source_env(source, cfg, num_envs, vx, duration, device)
     steps = torch.tensor([d for _, _, d in grid], device=device).repeat_interleave(trials)
     columns_mask = torch.stack(
         [
@@ -102,7 +94,7 @@ def run_terrain(
     ).repeat_interleave(trials, dim=0)
     to_spinal = torch.tensor([p == "spinal" for p, _, _ in grid], device=device).repeat_interleave(trials)
     env.set_delays(steps, columns_mask, to_spinal, ~to_spinal & (steps > 0))
-    policy = descending_policy(env, checkpoint, device, task)
+    policy = descending_policy(env, source, device)
     frequency = []  # the undelayed robots' CPG frequency, for the gait period
     reached, fell = walk_course(
         env, policy, duration, course_end, lambda step, reached, fell: frequency.append(env.cpg.nu[:trials].mean())
@@ -176,17 +168,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         device = resolve_device(args.device)
         steps = [d // 10 for d in args.delays_ms]
         for terrain in args.terrains:
-            terrain_rows, period = run_terrain(
-                terrain,
-                args.checkpoint,
-                args.spinal_checkpoint,
-                args.vx,
-                steps,
-                args.trials,
-                device,
-                args.base_cfg,
-                args.task,
-            )
+            terrain_rows, period = run_terrain(terrain, args.policy, args.vx, steps, args.trials, device)
             rows += terrain_rows
             for row in terrain_rows:
                 print_row(

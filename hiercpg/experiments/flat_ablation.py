@@ -19,14 +19,14 @@ import numpy as np
 import torch
 
 from hiercpg.cli import UsageError, fail, positive_int, print_row
-from hiercpg.envs.descending_env import DescendingEnvCfg
 from hiercpg.experiments.common import (
     FootTrace,
+    PolicySource,
     descending_policy,
     experiment_parser,
-    hierarchy_env,
     parse_experiment_args,
     save_figure,
+    source_env,
     write_csv,
 )
 from hiercpg.rl.checkpoints import CheckpointError
@@ -37,19 +37,12 @@ OFF, ON_AGAIN, DURATION = 5.0, 10.0, 15.0
 
 
 def run_speed(
-    vx: float,
-    num_envs: int,
-    checkpoint: str,
-    spinal: str | None,
-    device: str,
-    trace_foot: bool,
-    base: DescendingEnvCfg | None = None,
-    task: str = "a1_descending",
+    vx: float, num_envs: int, source: PolicySource, device: str, trace_foot: bool
 ) -> tuple[dict, list[dict], list[dict]]:
     """One speed: the summary row, the mean velocity over time, and robot 0's FR foot trace (if asked)."""
-    cfg = dataclasses.replace(base or DescendingEnvCfg(), terrain=FlatTerrainCfg())
-    env = hierarchy_env(cfg, num_envs, vx, DURATION, device, spinal)
-    policy = descending_policy(env, checkpoint, device, task)
+    cfg = dataclasses.replace(source.env_cfg, terrain=FlatTerrainCfg())
+    env = source_env(source, cfg, num_envs, vx, DURATION, device)
+    policy = descending_policy(env, source, device)
     trace = FootTrace(env, 0, ("FR",))
     velocity = []
     fell = torch.zeros(num_envs, dtype=torch.bool, device=device)
@@ -131,16 +124,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         foot_vx = min(args.vx, key=lambda v: abs(v - 1.0))
         rows, velocities, foot = [], {}, []
         for vx in args.vx:
-            row, velocities[vx], trace = run_speed(
-                vx,
-                args.num_envs,
-                args.checkpoint,
-                args.spinal_checkpoint,
-                device,
-                trace_foot=vx == foot_vx,
-                base=args.base_cfg,
-                task=args.task,
-            )
+            row, velocities[vx], trace = run_speed(vx, args.num_envs, args.policy, device, vx == foot_vx)
             foot = trace or foot
             rows.append(row)
             print_row(

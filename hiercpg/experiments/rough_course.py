@@ -23,13 +23,14 @@ from hiercpg.cli import UsageError, fail, positive_int, print_row, read_json
 from hiercpg.envs.descending_env import DescendingEnvCfg
 from hiercpg.experiments.common import (
     FootTrace,
+    PolicySource,
     course_env_cfg,
     descending_policy,
     experiment_parser,
-    hierarchy_env,
     outcome,
     parse_experiment_args,
     save_figure,
+    source_env,
     walk_course,
     write_csv,
 )
@@ -56,23 +57,22 @@ def load_course(path: Path, seed: int = 0) -> tuple[np.ndarray, list[tuple[str, 
 
 def run_speed(
     cfg: DescendingEnvCfg,
-    checkpoint: str,
-    spinal: str | None,
+    source: PolicySource,
     vx: float,
     trials: int,
     device: str,
     spans: list[tuple[str, float, float]],
     trace_legs: tuple[str, ...] = (),
-    task: str = "a1_descending",
 ) -> tuple[dict, list[dict]]:
-    """Trials at one speed; returns the row and (if trace_legs) trial 0's foot trace.
+    """Trials at one speed on the course of cfg (the source's env on a course); returns the row and (if
+    trace_legs) trial 0's foot trace.
 
     The row also says how far the trunk got (mean over trials) and in which segment most failed trials
     stopped (the one holding their furthest x)."""
     course_end = cfg.terrain.course_end
     duration = (course_end - cfg.terrain.courses.column_length) / vx * 1.5 + 4.0
-    env = hierarchy_env(cfg, trials, vx, duration, device, spinal)
-    policy = descending_policy(env, checkpoint, device, task)
+    env = source_env(source, cfg, trials, vx, duration, device)
+    policy = descending_policy(env, source, device)
     trace = FootTrace(env, 0, trace_legs) if trace_legs else None
     furthest = env.state.base_pos_w[:, 0].clone()
 
@@ -157,14 +157,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
     try:
         device = resolve_device(args.device)
         columns, spans = load_course(args.course)
-        cfg = course_env_cfg(columns, args.base_cfg)
+        cfg = course_env_cfg(columns, args.policy.env_cfg)
         traced_vx = min(args.vx, key=lambda v: abs(v - 0.9))
         rows, trace = [], []
         for vx in args.vx:
             legs = ("FR", "RL") if vx == traced_vx else ()
-            row, rows_trace = run_speed(
-                cfg, args.checkpoint, args.spinal_checkpoint, vx, args.trials, device, spans, legs, args.task
-            )
+            row, rows_trace = run_speed(cfg, args.policy, vx, args.trials, device, spans, legs)
             trace = rows_trace or trace
             rows.append(row)
             print_row(
