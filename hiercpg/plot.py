@@ -51,24 +51,27 @@ def main(argv: list[str] | None = None) -> Path:
     panels = [tags] if args.one_axis else [[tag] for tag in tags]
     fig, axes = plt.subplots(len(panels), 1, figsize=(7, 2.2 * len(panels) + 0.6), sharex=True, squeeze=False)
     for ax, panel in zip(axes[:, 0], panels, strict=True):
-        for tag in panel:
-            for path, run in zip(args.runs, runs, strict=True):
+        for t, tag in enumerate(panel):
+            for r, (path, run) in enumerate(zip(args.runs, runs, strict=True)):
                 if tag in run:
                     steps, values = zip(*run[tag], strict=True)
-                    name = tag.split("/")[-1]
-                    label = (
-                        f"{name} ({path.name})"
-                        if len(runs) > 1 and args.one_axis
-                        else name
-                        if args.one_axis
-                        else path.name
+                    # One axis: a colour per tag, the runs of a lineage as its segments (labelled once).
+                    # One tag per panel: a colour and a label per run.
+                    color, label = (
+                        (f"C{t}", tag.split("/")[-1] if r == 0 else None) if args.one_axis else (f"C{r}", path.name)
                     )
-                    ax.plot(steps, values, linewidth=1.2, label=label)
+                    ax.plot(steps, values, linewidth=1.2, color=color, label=label)
+        for run in runs[1:]:  # where a resumed run starts
+            first = min((series[0][0] for series in run.values() if series), default=None)
+            if first is not None:
+                ax.axvline(first, color="0.6", linewidth=0.8, linestyle=":")
         ax.set_ylabel("value" if args.one_axis else panel[0].split("/")[-1], fontsize=8)
         if args.ylim:
             ax.set_ylim(*args.ylim)
         ax.grid(alpha=0.3)
-        if args.one_axis or len(runs) > 1:
+        if args.one_axis:
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        elif len(runs) > 1:
             ax.legend(fontsize=7, loc="best")
     axes[-1, 0].set_xlabel("PPO iteration")
     if args.title:

@@ -1,0 +1,54 @@
+"""Training curves from TensorBoard events: a run and its resumed continuation, one panel or several."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from torch.utils.tensorboard import SummaryWriter
+
+from hiercpg import plot
+
+
+def write_run(folder: Path, steps: range) -> Path:
+    writer = SummaryWriter(str(folder))
+    for step in steps:
+        writer.add_scalar("Curriculum/level_stairs_up", step / 10, step)
+        writer.add_scalar("Curriculum/level_gaps", step / 20, step)
+    writer.close()
+    return folder
+
+
+def test_a_lineage_is_one_coloured_series_per_tag_on_one_axis(tmp_path: Path, monkeypatch) -> None:
+    runs = [write_run(tmp_path / "a", range(0, 5)), write_run(tmp_path / "b", range(5, 10))]
+    drawn = []
+    import matplotlib.axes
+
+    original = matplotlib.axes.Axes.plot
+
+    def recording_plot(self, *args, **kwargs):
+        drawn.append((kwargs.get("color"), kwargs.get("label"), list(args[0])))
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.axes.Axes, "plot", recording_plot)
+    tags = ["Curriculum/level_stairs_up", "Curriculum/level_gaps"]
+    out = plot.main([*map(str, runs), "--out", str(tmp_path / "levels.png"), "--one_axis", "--tags", *tags])
+    assert out.stat().st_size > 0
+    # Per tag: both runs' segments in the same colour, labelled once; the tags in different colours.
+    assert [(c, label) for c, label, _ in drawn] == [
+        ("C0", "level_stairs_up"),
+        ("C0", None),
+        ("C1", "level_gaps"),
+        ("C1", None),
+    ]
+    assert drawn[1][2] == [5, 6, 7, 8, 9]
+
+
+def test_missing_runs_and_tags_are_one_line_errors(tmp_path: Path, capsys) -> None:
+    with pytest.raises(SystemExit) as missing:
+        plot.main([str(tmp_path / "nope"), "--out", str(tmp_path / "x.png")])
+    assert missing.value.code == 2 and "does not exist" in capsys.readouterr().err
+    run = write_run(tmp_path / "a", range(3))
+    with pytest.raises(SystemExit):
+        plot.main([str(run), "--out", str(tmp_path / "x.png"), "--tags", "Train/none"])
+    assert "none of the tags" in capsys.readouterr().err
