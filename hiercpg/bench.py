@@ -52,7 +52,7 @@ def _servo_model(mj_model: mujoco.MjModel, kp: float, kd: float, torque_limit: f
 
 def bench_raw(env, steps: int) -> dict:
     """Replay graphs of `decimation` raw mujoco_warp steps on the servo copy of env's model."""
-    from hiercpg.envs.legged_env import build_model
+    from hiercpg.envs.robot import build_model
     from hiercpg.sim import Simulation
     from hiercpg.terrain import FlatTerrainCfg
 

@@ -125,8 +125,8 @@ def test_graph_replay_equals_eager_stepping(cpu_device: str) -> None:
 
 
 def test_rewards_are_the_explicit_table(env: LeggedEnv) -> None:
-    assert [name for name, _, _ in env.reward_terms] == [t.name for t in SPINAL_REWARDS]
-    weights = {name: w for name, _, w in env.reward_terms}
+    assert [name for name, _, _ in env.rewards.terms] == [t.name for t in SPINAL_REWARDS]
+    weights = {name: w for name, _, w in env.rewards.terms}
     assert weights["linear_velocity"] == pytest.approx(10.0 * env.dt)
     assert weights["locomotion_distance"] == pytest.approx(800.0 * env.dt)
     assert env.dt == pytest.approx(0.01)

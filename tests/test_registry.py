@@ -34,5 +34,5 @@ def test_a_task_in_one_file_plus_one_register_line(cpu_device: str) -> None:
     assert (env.commands[:, 0] >= 0.3).all() and (env.commands[:, 0] <= 0.8).all()
     obs, rewards, _, _ = env.step(torch.zeros(2, env.num_actions))
     assert obs["policy"].shape == (2, env.num_obs) and rewards.shape == (2,)
-    weights = {name: weight for name, _, weight in env.reward_terms}
+    weights = {name: weight for name, _, weight in env.rewards.terms}
     assert weights["linear_velocity"] == pytest.approx(5.0 * env.dt)

@@ -120,3 +120,24 @@ def test_the_fall_rule_on_hand_made_states() -> None:
     ground = torch.tensor([0.0, 0.0, 0.3, 0.0])  # robot 2 stands 0.10 m above a 0.30 m step: too low
     assert rule.fallen(state, ground).tolist() == [False, True, True, True]
     assert TerminationCfg(trunk_contact=False).fallen(state, ground).tolist() == [False, True, True, False]
+
+
+def test_reward_table_weights_by_dt_clips_and_reports_episode_means() -> None:
+    terms = (
+        rew.RewardTerm("velocity", rew.linear_velocity, 2.0),
+        rew.RewardTerm("power", rew.power, 1.0),
+        rew.RewardTerm("unused", rew.orientation, 0.0),
+    )
+    table = rew.RewardTable(terms, P, only_positive=True, dt=0.01, num_envs=2, device="cpu")
+    assert [(name, weight) for name, _, weight in table.terms] == [("velocity", 0.02), ("power", 0.01)]
+    # env 0 tracks its command (velocity 1) and spends 1 W; env 1 stands (velocity exp(-1/0.25)) and spends 10 W.
+    state = make_state(base_lin_vel_b=torch.tensor([[1.0, 0, 0], [0.0, 0, 0]]), power=torch.tensor([1.0, 10.0]))
+    expected = torch.tensor([0.02 - 0.01, max(0.02 * math.exp(-4.0) - 0.1, 0.0)])
+    assert torch.allclose(table.compute(state), expected)
+    unclipped = rew.RewardTable(terms, P, only_positive=False, dt=0.01, num_envs=2, device="cpu")
+    assert unclipped.compute(state)[1] < 0.0
+    table.compute(state)  # two steps summed per episode
+    stats = table.finish_episodes(torch.tensor([1.0, 0.0]), episode_length_s=2.0)
+    assert stats["Episode_Reward/velocity"].item() == pytest.approx(2 * 0.02 / 2.0)
+    assert stats["Episode_Reward/power"].item() == pytest.approx(-2 * 0.01 / 2.0)
+    assert table.episode_sums["power"][0] == 0.0 and table.episode_sums["power"][1] == pytest.approx(-0.2)

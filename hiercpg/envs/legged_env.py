@@ -8,7 +8,6 @@ action path (`_apply_actions`) and the observation groups.
 
 from __future__ import annotations
 
-import itertools
 import math
 from typing import NamedTuple
 
@@ -17,25 +16,18 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from hiercpg import RESOURCES_DIR
-from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, LEG_SIDES, inverse_kinematics
+from hiercpg.cpg import LEG_SIDES, inverse_kinematics
 from hiercpg.delays import SENSOR_GROUPS, ObservationDelays
 from hiercpg.envs.config import EnvCfg, HeightScanCfg
 from hiercpg.envs.observations import ObservationLayout
+from hiercpg.envs.rewards import RewardTable
+from hiercpg.envs.robot import build_model, check_joint_order, foot_sensor_columns
 from hiercpg.envs.state import RobotState, make_robot_state
 from hiercpg.math import quat_from_euler, quat_to_euler, yaw_rotate
 from hiercpg.policies import ActionMap, rhythm_blocks
 from hiercpg.sim import Simulation, TorchGraph
 from hiercpg.sim.actuation import CentralPatternGenerator
 from hiercpg.terrain import Terrain
-
-
-def build_model(cfg: EnvCfg, terrain: Terrain) -> mujoco.MjModel:
-    """The robot MJCF with the task's physics dt and the terrain's geoms."""
-    spec = mujoco.MjSpec.from_file(str(RESOURCES_DIR / cfg.robot_xml))
-    spec.option.timestep = cfg.physics_dt
-    terrain.add_to_spec(spec)
-    return spec.compile()
 
 
 def policy_contract(action_map: ActionMap, height_scan: HeightScanCfg | None) -> dict:
@@ -75,7 +67,7 @@ class LeggedEnv(VecEnv):
 
         self.terrain = self._make_terrain()
         self.sim = Simulation(self._build_model(), self.num_envs, device, cfg.sim)
-        self._check_joint_order()
+        check_joint_order(self.sim.mj_model)
         self.terrain.bind(self.sim.mj_model, self.sim.geom_xpos)
         # The substep length is the compiled model's own timestep: the CPG and the physics cannot disagree.
         physics_dt = self.sim.mj_model.opt.timestep
@@ -85,7 +77,7 @@ class LeggedEnv(VecEnv):
         self.offset_map: ActionMap | None = None
         """The descending policy's action map (hierarchical envs); None in phase 1."""
         self.default_joint_pos = self._nominal_joint_pos()
-        self._foot_sensor_cols = self._foot_sensor_columns()
+        self._foot_sensor_cols = foot_sensor_columns(self.sim.sensor_slice)
         self._trunk_contact_col = self.sim.sensor_slice("trunk_contact").start
 
         n = self.num_envs
@@ -96,8 +88,8 @@ class LeggedEnv(VecEnv):
         self.heading_target = torch.zeros(n, device=device)
         self.last_base_pos_w = torch.zeros(n, 3, device=device)
         self.episode_start_xy = torch.zeros(n, 2, device=device)
-        self.reward_terms = [(t.name, t.function, t.weight * self.dt) for t in cfg.rewards.terms if t.weight != 0.0]
-        self.episode_sums = {name: torch.zeros(n, device=device) for name, _, _ in self.reward_terms}
+        rewards = cfg.rewards
+        self.rewards = RewardTable(rewards.terms, rewards.params, rewards.only_positive_rewards, self.dt, n, device)
         self.extras: dict = {}
         commands = cfg.commands
         ranges = torch.tensor([commands.vx_range, commands.vy_range, commands.yaw_rate_range], device=device)
@@ -135,20 +127,6 @@ class LeggedEnv(VecEnv):
 
     def _build_model(self) -> mujoco.MjModel:
         return build_model(self.cfg, self.terrain)
-
-    def _check_joint_order(self) -> None:
-        model = self.sim.mj_model
-        names = tuple(model.joint(i).name for i in range(1, model.njnt))
-        if names != JOINT_NAMES or model.nu != len(JOINT_NAMES) or model.nq != 7 + len(JOINT_NAMES):
-            raise ValueError(f"the robot model must have a free joint then joints {JOINT_NAMES}; found {names}")
-
-    def _foot_sensor_columns(self) -> slice:
-        """sensordata columns of the four foot contact sensors (found, force xyz), which must be adjacent."""
-        slices = [self.sim.sensor_slice(f"{leg}_foot_force") for leg in LEG_NAMES]
-        adjacent = all(b.start == a.stop for a, b in itertools.pairwise(slices))
-        if not adjacent or slices[0].stop - slices[0].start != 4:
-            raise ValueError("the foot contact sensors must be adjacent, FR FL RR RL, each 'found force' (4 values)")
-        return slice(slices[0].start, slices[-1].stop)
 
     def _nominal_joint_pos(self) -> torch.Tensor:
         """Joint angles that put every foot at (0, side * l1, -h) in its hip frame (r = 1, theta = 0)."""
@@ -205,7 +183,7 @@ class LeggedEnv(VecEnv):
         terminated = self._check_terminations() | invalid
         time_outs = self.episode_length_buf >= self.max_episode_length
         dones = terminated | time_outs
-        rewards = torch.where(invalid, 0.0, self._compute_rewards())
+        rewards = torch.where(invalid, 0.0, self.rewards.compute(self.state))
         finished_count, finished = self._finished_episode_stats(dones, time_outs)
         self._reset_terrain(dones)
         log = {
@@ -281,16 +259,6 @@ class LeggedEnv(VecEnv):
 
     def _check_terminations(self) -> torch.Tensor:
         return self.cfg.terminations.fallen(self.state, self.terrain.heights(self.state.base_pos_w[:, :2]))
-
-    def _compute_rewards(self) -> torch.Tensor:
-        total = torch.zeros(self.num_envs, device=self.device)
-        for name, function, weight in self.reward_terms:
-            value = function(self.state, self.cfg.rewards.params) * weight
-            self.episode_sums[name] += value
-            total += value
-        if self.cfg.rewards.only_positive_rewards:
-            total = total.clamp(min=0.0)
-        return total
 
     def _compute_observations(self, just_reset: torch.Tensor) -> TensorDict:
         """Observation groups of self.state; just_reset (N,) restarts those envs' delay histories."""
@@ -421,10 +389,7 @@ class LeggedEnv(VecEnv):
         done = dones.float()
         count = done.sum()
         denominator = count.clamp(min=1.0)
-        stats = {}
-        for name, sums in self.episode_sums.items():
-            stats[f"Episode_Reward/{name}"] = (sums * done).sum() / denominator / self.cfg.episode_length_s
-            sums.mul_(1.0 - done)
+        stats = self.rewards.finish_episodes(done, self.cfg.episode_length_s)
         timed_out_count = (time_outs.float() * done).sum()
         self.episode_counts.add_(torch.stack([count, count - timed_out_count]))
         timed_out = timed_out_count / denominator

@@ -95,3 +95,39 @@ def feet_vertical_surface(s: RobotState, p: RewardParams) -> torch.Tensor:
     """-(number of feet in contact whose contact force is mostly horizontal, i.e. touching a riser or wall)."""
     touching = _horizontal_over_vertical(s, p.vertical_surface_ratio) & s.foot_contact
     return -touching.sum(dim=1).float()
+
+
+class RewardTable:
+    """A task's reward terms at run time: weights times dt, each step's total, per-episode sums for the log."""
+
+    def __init__(
+        self,
+        terms: tuple[RewardTerm, ...],
+        params: RewardParams,
+        only_positive: bool,
+        dt: float,
+        num_envs: int,
+        device: str,
+    ) -> None:
+        self.terms = [(t.name, t.function, t.weight * dt) for t in terms if t.weight != 0.0]
+        """(name, function, weight x dt) of every term with a weight."""
+        self.params, self.only_positive = params, only_positive
+        self.episode_sums = {name: torch.zeros(num_envs, device=device) for name, _, _ in self.terms}
+
+    def compute(self, state: RobotState) -> torch.Tensor:
+        """(N,) this step's reward; each term also adds into its episode sum."""
+        total = torch.zeros(state.base_pos_w.shape[0], device=state.base_pos_w.device)
+        for name, function, weight in self.terms:
+            value = function(state, self.params) * weight
+            self.episode_sums[name] += value
+            total += value
+        return total.clamp(min=0.0) if self.only_positive else total
+
+    def finish_episodes(self, done: torch.Tensor, episode_length_s: float) -> dict[str, torch.Tensor]:
+        """Mean per-second return of each term over the episodes ending now (done (N,) float); zeroes their sums."""
+        count = done.sum().clamp(min=1.0)
+        stats = {}
+        for name, sums in self.episode_sums.items():
+            stats[f"Episode_Reward/{name}"] = (sums * done).sum() / count / episode_length_s
+            sums.mul_(1.0 - done)
+        return stats
