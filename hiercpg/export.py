@@ -23,7 +23,7 @@ from pathlib import Path
 import torch
 
 from hiercpg.cli import ArgumentParser, UsageError, fail
-from hiercpg.controller import CpgController, write_metadata
+from hiercpg.controller import ControllerSpec, CpgController, ObservationEntry, write_metadata
 from hiercpg.rl.checkpoints import CheckpointError, save_atomic
 
 
@@ -50,6 +50,7 @@ def export(
     spinal_checkpoint: str | None = None,
 ) -> Path:
     """Write controller.pt, controller.onnx, weights.pt and metadata.json; returns the folder."""
+    from hiercpg.envs.descending_env import DescendingEnvCfg
     from hiercpg.eval import task_policy
     from hiercpg.registry import get_task
     from hiercpg.rl.policy import save_actor
@@ -60,8 +61,8 @@ def export(
     device = resolve_device("cpu")
     cfg = dataclasses.replace(task.make_env_cfg(), num_envs=1)
     if spinal_checkpoint:
-        if not hasattr(cfg, "spinal_checkpoint"):
-            raise UsageError(f"--spinal_checkpoint applies to a1_descending, not to task '{task.name}'")
+        if not isinstance(cfg, DescendingEnvCfg):
+            raise UsageError(f"--spinal_checkpoint applies to hierarchical tasks, not to task '{task.name}'")
         cfg = dataclasses.replace(cfg, spinal_checkpoint=spinal_checkpoint)
     env = task.env_class(cfg, device)
     actor = task_policy(task, env, str(checkpoint), device)
@@ -84,7 +85,7 @@ def export(
     if descending is not None:
         weights["descending_actor_state_dict"] = _cpu_state(descending)
     save_atomic(weights, out_dir / "weights.pt")
-    write_metadata(out_dir / "metadata.json", _metadata(task.name, env, num_spinal_obs, task.make_train_cfg()))
+    write_metadata(out_dir / "metadata.json", controller_spec(task.name, env, num_spinal_obs, task.make_train_cfg()))
     if actor_out is not None:
         actor_out.parent.mkdir(parents=True, exist_ok=True)
         save_actor(actor, actor_out, task.name, env.num_obs, env.num_actions, env.policy_contract())
@@ -125,41 +126,37 @@ def _export_onnx(controller: CpgController, num_obs: int, path: Path) -> None:
         registration.setLevel(level)
 
 
-def _metadata(task: str, env, num_spinal_obs: int, train_cfg) -> dict:
+def controller_spec(task: str, env, num_spinal_obs: int, train_cfg) -> ControllerSpec:
+    """The deployment contract of the env's controller (metadata.json)."""
     cfg = env.cfg
     layout = env.obs_layout
-    observation = [
-        {
-            "name": t.name,
-            "size": layout.slices[t.name].stop - layout.slices[t.name].start,
-            "scale": t.scale,
-            "noise": t.noise,
-            "group": t.group,
-        }
+    observation = tuple(
+        ObservationEntry(t.name, layout.slices[t.name].stop - layout.slices[t.name].start, t.scale, t.noise, t.group)
         for t in layout.terms
-    ]
-    return {
-        "task": task,
-        "num_obs": env.num_obs,
-        "num_spinal_obs": num_spinal_obs,
-        "observation": observation,
-        "observation_clip": cfg.observations.clip,
-        "outputs": OUTPUTS_HIERARCHY if num_spinal_obs < env.num_obs else OUTPUTS_SPINAL,
-        "spinal_action_map": env.spinal_map.describe(),
-        "offset_action_map": env.offset_map.describe() if env.offset_map is not None else None,
-        "cpg": dataclasses.asdict(cfg.cpg),
-        "pd": dataclasses.asdict(cfg.pd),
-        "leg_geometry": dataclasses.asdict(env.cpg.legs),
-        "physics_dt": cfg.physics_dt,
-        "decimation": cfg.decimation,
-        "joint_names": list(env.sim.mj_model.joint(i).name for i in range(1, env.sim.mj_model.njnt)),
-        "default_joint_pos": env.default_joint_pos.tolist(),
-        "base_height": cfg.init_state.base_height,
-        "contact_force_threshold": cfg.rewards.contact_force_threshold,
-        "terminations": dataclasses.asdict(cfg.terminations),
-        "height_scan": dataclasses.asdict(cfg.height_scan) if cfg.height_scan is not None else None,
-        "policy": dataclasses.asdict(train_cfg.policy),
-    }
+    )
+    model = env.sim.mj_model
+    return ControllerSpec(
+        task=task,
+        num_obs=env.num_obs,
+        num_spinal_obs=num_spinal_obs,
+        observation=observation,
+        observation_clip=cfg.observations.clip,
+        outputs=OUTPUTS_HIERARCHY if env.offset_map is not None else OUTPUTS_SPINAL,
+        spinal_action_map=env.spinal_map.describe(),
+        offset_action_map=env.offset_map.describe() if env.offset_map is not None else None,
+        cpg=cfg.cpg,
+        pd=cfg.pd,
+        leg_geometry=env.cpg.legs,
+        physics_dt=cfg.physics_dt,
+        decimation=cfg.decimation,
+        joint_names=tuple(model.joint(i).name for i in range(1, model.njnt)),
+        default_joint_pos=tuple(env.default_joint_pos.tolist()),
+        base_height=cfg.init_state.base_height,
+        contact_force_threshold=cfg.rewards.contact_force_threshold,
+        terminations=cfg.terminations,
+        height_scan=cfg.height_scan,
+        policy=train_cfg.policy,
+    )
 
 
 if __name__ == "__main__":

@@ -26,30 +26,27 @@ from tensordict import TensorDict
 
 from hiercpg import A1_XML
 from hiercpg.cli import ArgumentParser, UsageError, fail, first_line, positive_int
-from hiercpg.controller import CpgController, read_metadata
-from hiercpg.cpg import JOINT_NAMES, LEG_NAMES, CpgCfg, LegGeometry
-from hiercpg.envs.config import TerminationCfg
+from hiercpg.controller import ControllerSpec, CpgController, read_metadata
+from hiercpg.cpg import JOINT_NAMES, LEG_NAMES
 from hiercpg.envs.descending_env import DESCENDING_TERMS
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import make_robot_state
 from hiercpg.math import quat_from_euler
-from hiercpg.policies import ActionMap
 from hiercpg.rl.checkpoints import CheckpointError, load_tensors
-from hiercpg.rl.config import PolicyCfg, TrainCfg
+from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import make_actor
-from hiercpg.sim.actuation import CentralPatternGenerator, PdGains
+from hiercpg.sim.actuation import CentralPatternGenerator
 
 KNOWN_TERMS = {term.name: term for term in DESCENDING_TERMS}
 
 
-def load_controller(folder: Path) -> tuple[CpgController, dict]:
-    """The exported controller rebuilt from weights.pt (plain tensors) and metadata.json."""
-    metadata = read_metadata(folder)
+def load_controller(folder: Path) -> tuple[CpgController, ControllerSpec]:
+    """The exported controller rebuilt from weights.pt (plain tensors) and its spec (metadata.json)."""
+    spec = read_metadata(folder)
     weights = load_tensors(folder / "weights.pt")
     if not isinstance(weights, dict) or "spinal_actor_state_dict" not in weights:
         raise CheckpointError(f"'{folder / 'weights.pt'}' holds no spinal_actor_state_dict")
-    policy = metadata["policy"]
-    train_cfg = TrainCfg(policy=PolicyCfg(**{**policy, "hidden_dims": tuple(policy["hidden_dims"])}))
+    train_cfg = TrainCfg(policy=spec.policy)
 
     def actor(key: str, num_obs: int) -> torch.nn.Module:
         model = make_actor(TensorDict({"obs": torch.zeros(1, num_obs)}, batch_size=[1]), ["obs"], 8, train_cfg)
@@ -58,17 +55,11 @@ def load_controller(folder: Path) -> tuple[CpgController, dict]:
 
     descending = None
     if "descending_actor_state_dict" in weights:
-        descending = actor("descending_actor_state_dict", metadata["num_obs"])
-    spinal = actor("spinal_actor_state_dict", metadata["num_spinal_obs"])
-    offset_map = metadata["offset_action_map"]
-    controller = CpgController(
-        spinal,
-        metadata["num_spinal_obs"],
-        ActionMap.from_description(metadata["spinal_action_map"]),
-        descending,
-        ActionMap.from_description(offset_map) if offset_map is not None else None,
-    )
-    return controller.eval(), metadata
+        descending = actor("descending_actor_state_dict", spec.num_obs)
+    spinal = actor("spinal_actor_state_dict", spec.num_spinal_obs)
+    offset_map = spec.offset_map() if descending is not None else None
+    controller = CpgController(spinal, spec.num_spinal_obs, spec.spinal_map(), descending, offset_map)
+    return controller.eval(), spec
 
 
 class MujocoA1:
@@ -162,7 +153,7 @@ class MujocoA1:
 
 def run_speed(
     controller: CpgController,
-    metadata: dict,
+    spec: ControllerSpec,
     robot: MujocoA1,
     vx: float,
     duration: float,
@@ -171,21 +162,16 @@ def run_speed(
     recorder=None,
 ) -> dict:
     """Run `trials` episodes at one commanded speed; same figures as hiercpg.eval."""
-    dt = metadata["physics_dt"] * metadata["decimation"]
-    cpg_cfg, legs = _from_json(CpgCfg, metadata["cpg"]), _from_json(LegGeometry, metadata["leg_geometry"])
-    cpg = CentralPatternGenerator(
-        1, cpg_cfg, PdGains(**metadata["pd"]), metadata["physics_dt"], metadata["decimation"], "cpu", legs
-    )
-    terms = _terms(metadata)
-    terminations = TerminationCfg(**metadata["terminations"])
-    default_joint_pos = torch.tensor(metadata["default_joint_pos"])
+    dt = spec.policy_dt
+    cpg = CentralPatternGenerator(1, spec.cpg, spec.pd, spec.physics_dt, spec.decimation, "cpu", spec.leg_geometry)
+    terms = _terms(spec)
+    default_joint_pos = torch.tensor(spec.default_joint_pos)
     qpos_wp = wp.zeros((1, 19), dtype=float, device="cpu")
     qvel_wp = wp.zeros((1, 18), dtype=float, device="cpu")
     ctrl_wp = wp.zeros((1, 12), dtype=float, device="cpu")
-    num_scan = len(metadata["height_scan"]["x"]) * len(metadata["height_scan"]["y"]) if metadata["height_scan"] else 0
     velocities, falls = [], 0
     for trial in range(trials):
-        robot.reset(metadata["base_height"], default_joint_pos.numpy(), yaw=0.05 * trial)
+        robot.reset(spec.base_height, default_joint_pos.numpy(), yaw=0.05 * trial)
         cpg.reset_masked(torch.ones(1, dtype=torch.bool))
         actions = torch.zeros(1, 16 if controller.hierarchical else 8)
         heading = torch.tensor([0.05 * trial])
@@ -205,28 +191,24 @@ def run_speed(
                 heading_target=heading,
                 last_base_pos_w=last_pos,
                 default_joint_pos=default_joint_pos,
-                height_map=torch.zeros(1, num_scan),  # flat ground
-                contact_threshold=metadata["contact_force_threshold"],
+                height_map=torch.zeros(1, spec.num_height_points),  # flat ground
+                contact_threshold=spec.contact_force_threshold,
                 dt=dt,
             )
             if step > 0 and step > round(warmup / dt):
                 progress += state.base_displacement_b[0, 0].item()
-            if bool(terminations.fallen(state, torch.zeros(1))[0]):  # the env's own rule, flat ground
+            if bool(spec.terminations.fallen(state, torch.zeros(1))[0]):  # the env's own rule, flat ground
                 fell = True
                 break
             last_pos = state.base_pos_w.clone()
-            obs = (
-                ObservationLayout(terms, state)
-                .compute(state)
-                .clamp(-metadata["observation_clip"], metadata["observation_clip"])
-            )
+            obs = ObservationLayout(terms, state).compute(state).clamp(-spec.observation_clip, spec.observation_clip)
             with torch.inference_mode():
                 commands, actions = controller(obs)
             cpg.mu[:], cpg.nu[:] = commands[:, 0:4], commands[:, 4:8]
             if controller.hierarchical:
                 cpg.x_off[:], cpg.z_off[:] = commands[:, 8:12], commands[:, 12:16]
             cpg.begin_policy_step()
-            for _ in range(metadata["decimation"]):
+            for _ in range(spec.decimation):
                 qpos_wp.numpy()[0] = robot.qpos()
                 qvel_wp.numpy()[0] = robot.qvel()
                 cpg.substep(qpos_wp, qvel_wp, ctrl_wp)
@@ -242,17 +224,13 @@ def run_speed(
     return {"vx": vx, "mean_vx": round(mean_vx, 4), "abs_err": round(abs_err, 4), "falls": falls, "num_envs": trials}
 
 
-def _from_json(cls: type, values: dict) -> object:
-    """A frozen config dataclass from its JSON form (JSON lists back to the tuples the dataclass holds)."""
-    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
-
-
-def _terms(metadata: dict) -> list:
+def _terms(spec: ControllerSpec) -> list:
+    """The env's own observation terms for the spec's layout (so sim2sim computes what the env computes)."""
     terms = []
-    for entry in metadata["observation"]:
-        term = KNOWN_TERMS.get(entry["name"])
-        if term is None or not math.isclose(term.scale, entry["scale"]):
-            raise ValueError(f"observation term '{entry['name']}' (scale {entry['scale']}) is not one hiercpg knows")
+    for entry in spec.observation:
+        term = KNOWN_TERMS.get(entry.name)
+        if term is None or not math.isclose(term.scale, entry.scale):
+            raise ValueError(f"observation term '{entry.name}' (scale {entry.scale}) is not one hiercpg knows")
         terms.append(term)
     return terms
 
@@ -274,8 +252,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     if not args.model.is_file():
         fail(f"model '{args.model}' does not exist")
     try:
-        controller, metadata = load_controller(args.policy)
-        robot = MujocoA1(args.model, metadata["physics_dt"])
+        controller, spec = load_controller(args.policy)
+        robot = MujocoA1(args.model, spec.physics_dt)
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
     rows = []
@@ -284,9 +262,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         if args.video is not None and index == 0:
             from hiercpg.video import MjDataRecorder
 
-            policy_hz = 1.0 / (metadata["physics_dt"] * metadata["decimation"])
+            policy_hz = 1.0 / spec.policy_dt
             recorder = MjDataRecorder(args.video, robot.model, fps=50, every=round(policy_hz / 50))
-        row = run_speed(controller, metadata, robot, vx, args.duration, args.warmup, args.trials, recorder)
+        row = run_speed(controller, spec, robot, vx, args.duration, args.warmup, args.trials, recorder)
         if recorder is not None:
             recorder.close()
         rows.append(row)

@@ -11,9 +11,12 @@ import onnxruntime
 import pytest
 import torch
 
+from hiercpg.controller import METADATA_FORMAT, ControllerSpec, read_metadata
+from hiercpg.envs.config import TerminationCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.export import export
+from hiercpg.sim.actuation import PdGains
 from hiercpg.sim2sim import load_controller
 from tests.conftest import random_actor_file, small_cfg
 
@@ -46,14 +49,30 @@ def test_spinal_export_matches_the_live_policy(spinal_export: tuple[Path, torch.
     for row in range(3):
         onnx_commands = session.run(["cpg_commands"], {"obs": obs[row : row + 1].numpy()})[0]
         assert np.allclose(onnx_commands, expected[row : row + 1].numpy(), atol=1e-4)
-    rebuilt, metadata = load_controller(folder)
+    rebuilt, spec = load_controller(folder)
     assert torch.allclose(rebuilt(obs)[0], expected, atol=1e-5)
-    assert metadata["num_obs"] == 64 and metadata["decimation"] == 10 and metadata["physics_dt"] == 0.001
-    assert metadata["pd"] == {"kp": 100.0, "kd": 2.0, "torque_limit": 33.5}
-    assert metadata["terminations"] == {"trunk_contact": True, "max_tilt": 1.0, "min_base_height": 0.15}
-    assert metadata["joint_names"][:3] == ["FR_hip_joint", "FR_thigh_joint", "FR_calf_joint"]
-    assert [t["name"] for t in metadata["observation"]][:2] == ["cpg_r", "cpg_r_dot"]
-    assert json.loads((folder / "metadata.json").read_text())["format"] == "hiercpg-controller-2"
+    assert spec.num_obs == 64 and spec.decimation == 10 and spec.physics_dt == 0.001
+    assert spec.pd == PdGains(kp=100.0, kd=2.0, torque_limit=33.5) and spec.cpg == env.cfg.cpg
+    assert spec.terminations == TerminationCfg(trunk_contact=True, max_tilt=1.0, min_base_height=0.15)
+    assert spec.joint_names[:3] == ("FR_hip_joint", "FR_thigh_joint", "FR_calf_joint")
+    assert [t.name for t in spec.observation][:2] == ["cpg_r", "cpg_r_dot"]
+    assert sum(t.size for t in spec.observation) == spec.num_obs and spec.offset_action_map is None
+    assert json.loads((folder / "metadata.json").read_text())["format"] == METADATA_FORMAT
+
+
+def test_the_controller_spec_round_trips_and_names_what_is_missing(
+    spinal_export: tuple[Path, torch.nn.Module], tmp_path: Path
+) -> None:
+    folder, _ = spinal_export
+    spec = read_metadata(folder)
+    data = json.loads((folder / "metadata.json").read_text())
+    assert ControllerSpec.from_json(json.loads(json.dumps(spec.to_json()))) == spec
+    del data["pd"]
+    data["gains"] = 1
+    with pytest.raises(ValueError, match=r"missing keys \['pd'\], unknown keys \['gains'\]"):
+        ControllerSpec.from_json(data)
+    with pytest.raises(ValueError, match="is not hiercpg controller metadata"):
+        ControllerSpec.from_json({**data, "format": "hiercpg-controller-2"})
 
 
 def test_hierarchy_export_maps_obs_to_cpg_parameters_and_offsets(tmp_path: Path, cpu_device: str) -> None:
@@ -77,6 +96,7 @@ def test_hierarchy_export_maps_obs_to_cpg_parameters_and_offsets(tmp_path: Path,
     commands, actions = torch.jit.load(str(folder / "controller.pt"))(obs)
     assert commands.shape == (8, 16) and torch.allclose(commands, expected, atol=1e-5)
     assert torch.allclose(actions, torch.cat([spinal_unit, offsets_unit], dim=1), atol=1e-6)
-    rebuilt, metadata = load_controller(folder)
-    assert rebuilt.hierarchical and metadata["num_obs"] == 251 and metadata["num_spinal_obs"] == 64
+    rebuilt, spec = load_controller(folder)
+    assert rebuilt.hierarchical and spec.num_obs == 251 and spec.num_spinal_obs == 64
+    assert spec.offset_map().describe() == env.offset_map.describe() and spec.height_scan == cfg.height_scan
     assert torch.allclose(rebuilt(obs)[0], expected, atol=1e-5)
