@@ -17,7 +17,12 @@ class UsageError(Exception):
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
-    """Descriptions keep their line breaks (lists of files stay lists); every option shows its default."""
+    """Descriptions keep their line breaks (lists of files stay lists); every option shows its default,
+    unless its help already says what the default is."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        return text if "default" in text else super()._get_help_string(action)
 
 
 class ArgumentParser(argparse.ArgumentParser):

@@ -1,0 +1,25 @@
+"""The shared command-line pieces: one-line errors, help that shows defaults once."""
+
+from __future__ import annotations
+
+import pytest
+
+from hiercpg.cli import ArgumentParser
+
+
+def test_help_shows_each_default_once() -> None:
+    parser = ArgumentParser(prog="x")
+    parser.add_argument("--num_envs", type=int, default=100, help="robots")
+    parser.add_argument("--checkpoint", help="a policy (default: the committed one)")
+    text = parser.format_help()
+    assert "robots (default: 100)" in text
+    assert "(default: the committed one)" in text and "(default: None)" not in text
+
+
+def test_a_bad_flag_is_one_error_line_with_exit_code_2(capsys) -> None:
+    parser = ArgumentParser(prog="x")
+    parser.add_argument("--num_envs", type=int, default=1)
+    with pytest.raises(SystemExit) as exit_info:
+        parser.parse_args(["--num_envs", "many"])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and err.startswith("error: x: ") and err.count("\n") == 1

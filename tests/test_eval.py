@@ -1,0 +1,37 @@
+"""hiercpg.eval on the CPU: the committed spinal policy at one speed, and its one-line errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from hiercpg import eval as evaluation
+
+
+def test_eval_reports_tracking_and_falls_of_the_committed_policy(capsys) -> None:
+    rows = evaluation.main(
+        ["--num_envs", "2", "--duration", "1.5", "--warmup", "0.5", "--vx", "1.0", "--device", "cpu", "--json"]
+    )
+    printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rows == [printed]
+    assert set(printed) == {"vx", "mean_vx", "abs_err", "falls", "num_envs", "seed"}
+    assert printed["num_envs"] == 2 and 0 <= printed["falls"] <= 2
+    if printed["falls"] < 2:  # the walking policy moves forward within a second of the command
+        assert printed["mean_vx"] > 0.2
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--checkpoint", "missing.pt"], "missing.pt"),
+        (["--task", "a1_flying"], "unknown task 'a1_flying'"),
+        (["--warmup", "3", "--duration", "2"], "--warmup"),
+    ],
+)
+def test_eval_errors_are_one_line(args: list[str], message: str, capsys, tmp_path: Path) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        evaluation.main([*args, "--device", "cpu", "--num_envs", "1"])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and message in err and len(err.strip().splitlines()) == 1
