@@ -2,9 +2,10 @@
 
     python -m hiercpg.plot RUN_DIR [RUN_DIR ...] --out curve.png [--tags Train/mean_reward ...]
 
-Several run folders (a run and its resumed continuations) are drawn as separate segments over the
-iteration axis. rsl_rl's episode statistics restart after a resume (they only count episodes that
-finish in the new process), so a resumed segment ramps up at its start.
+Several run folders (a run and its resumed continuations) are drawn as segments over the iteration
+axis, a dotted line where each resumed run starts. rsl_rl's episode statistics (Train/*, Episode_*)
+restart with the process and ramp up from zero over the first episode, so a resumed run's first episode
+length of them (from its config.json) is left out.
 """
 
 from __future__ import annotations
@@ -26,6 +27,31 @@ def read_scalars(run_dir: Path, tags: list[str]) -> dict[str, list[tuple[int, fl
     return {tag: [(e.step, e.value) for e in accumulator.Scalars(tag)] for tag in tags if tag in available}
 
 
+EPISODE_TAG_PREFIXES = ("Train/", "Episode_")
+
+
+def episode_iterations(run_dir: Path) -> int:
+    """PPO iterations of one full episode of the run (from its config.json; 0 if it has none)."""
+    import json
+
+    try:
+        config = json.loads((run_dir / "config.json").read_text())
+        env, train = config["env"], config["train"]
+        policy_dt = env["physics_dt"] * env["decimation"]
+        return round(env["episode_length_s"] / policy_dt / train["num_steps_per_env"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0
+
+
+def drop_restart(series: list[tuple[int, float]], iterations: int) -> list[tuple[int, float]]:
+    """A resumed run's episode statistics without its first episode length: rsl_rl's episode buffers
+    restart with the process and hold only episodes begun before it, so they ramp up from zero there."""
+    if not series:
+        return series
+    start = series[0][0] + iterations
+    return [(step, value) for step, value in series if step >= start]
+
+
 def main(argv: list[str] | None = None) -> Path:
     """Write the PNG; returns its path."""
     parser = ArgumentParser(prog="python -m hiercpg.plot", description=__doc__)
@@ -40,6 +66,12 @@ def main(argv: list[str] | None = None) -> Path:
         if not run.is_dir():
             fail(f"run folder '{run}' does not exist")
     runs = [read_scalars(run, args.tags) for run in args.runs]
+    resumed_at = [min((series[0][0] for series in run.values() if series), default=None) for run in runs[1:]]
+    for path, run in list(zip(args.runs, runs, strict=True))[1:]:
+        skip = episode_iterations(path)
+        for tag in run:
+            if tag.startswith(EPISODE_TAG_PREFIXES):
+                run[tag] = drop_restart(run[tag], skip)
     tags = [tag for tag in args.tags if any(tag in run for run in runs)]
     if not tags:
         fail(f"none of the tags {args.tags} is in {', '.join(map(str, args.runs))}")
@@ -53,7 +85,7 @@ def main(argv: list[str] | None = None) -> Path:
     for ax, panel in zip(axes[:, 0], panels, strict=True):
         for t, tag in enumerate(panel):
             for r, (path, run) in enumerate(zip(args.runs, runs, strict=True)):
-                if tag in run:
+                if run.get(tag):
                     steps, values = zip(*run[tag], strict=True)
                     # One axis: a colour per tag, the runs of a lineage as its segments (labelled once).
                     # One tag per panel: a colour and a label per run.
@@ -61,8 +93,7 @@ def main(argv: list[str] | None = None) -> Path:
                         (f"C{t}", tag.split("/")[-1] if r == 0 else None) if args.one_axis else (f"C{r}", path.name)
                     )
                     ax.plot(steps, values, linewidth=1.2, color=color, label=label)
-        for run in runs[1:]:  # where a resumed run starts
-            first = min((series[0][0] for series in run.values() if series), default=None)
+        for first in resumed_at:
             if first is not None:
                 ax.axvline(first, color="0.6", linewidth=0.8, linestyle=":")
         ax.set_ylabel("value" if args.one_axis else panel[0].split("/")[-1], fontsize=8)

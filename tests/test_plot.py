@@ -52,3 +52,19 @@ def test_missing_runs_and_tags_are_one_line_errors(tmp_path: Path, capsys) -> No
     with pytest.raises(SystemExit):
         plot.main([str(run), "--out", str(tmp_path / "x.png"), "--tags", "Train/none"])
     assert "none of the tags" in capsys.readouterr().err
+
+
+def test_a_resumed_runs_first_episode_of_statistics_is_left_out(tmp_path: Path) -> None:
+    import json
+
+    resumed = tmp_path / "b"
+    writer = SummaryWriter(str(resumed))
+    for step in range(100, 130):
+        writer.add_scalar("Train/mean_reward", float(step), step)
+    writer.close()
+    env = {"episode_length_s": 20.0, "physics_dt": 0.001, "decimation": 10}
+    (resumed / "config.json").write_text(json.dumps({"env": env, "train": {"num_steps_per_env": 100}}))
+    assert plot.episode_iterations(resumed) == 20  # 2000 policy steps / 100 per iteration
+    assert plot.episode_iterations(tmp_path) == 0  # no config.json
+    series = plot.read_scalars(resumed, ["Train/mean_reward"])["Train/mean_reward"]
+    assert [step for step, _ in plot.drop_restart(series, 20)] == list(range(120, 130))
