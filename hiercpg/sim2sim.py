@@ -166,6 +166,7 @@ def run_speed(
     cpg = CentralPatternGenerator(1, spec.cpg, spec.pd, spec.physics_dt, spec.decimation, "cpu", spec.leg_geometry)
     terms = _terms(spec)
     default_joint_pos = torch.tensor(spec.default_joint_pos)
+    num_spinal = controller.spinal_map.size  # commands and actions: the spinal block, then the offsets
     qpos_wp = wp.zeros((1, 19), dtype=float, device="cpu")
     qvel_wp = wp.zeros((1, 18), dtype=float, device="cpu")
     ctrl_wp = wp.zeros((1, 12), dtype=float, device="cpu")
@@ -173,7 +174,7 @@ def run_speed(
     for trial in range(trials):
         robot.reset(spec.base_height, default_joint_pos.numpy(), yaw=0.05 * trial)
         cpg.reset_masked(torch.ones(1, dtype=torch.bool))
-        actions = torch.zeros(1, 16 if controller.hierarchical else 8)
+        actions = torch.zeros(1, controller.spinal_map.size + controller.offset_map.size)
         heading = torch.tensor([0.05 * trial])
         last_pos = torch.tensor(robot.qpos()[None, :3], dtype=torch.float32)
         progress, fell = 0.0, False
@@ -186,8 +187,8 @@ def run_speed(
                 trunk_contact=torch.tensor([trunk]),
                 cpg=cpg,
                 commands=torch.tensor([[vx, 0.0, 0.0]]),
-                spinal_action=actions[:, :8],
-                descending_action=actions[:, 8:] if controller.hierarchical else torch.zeros(1, 8),
+                spinal_action=actions[:, :num_spinal],
+                descending_action=actions[:, num_spinal:] if controller.hierarchical else torch.zeros(1, 8),
                 heading_target=heading,
                 last_base_pos_w=last_pos,
                 default_joint_pos=default_joint_pos,
@@ -204,9 +205,12 @@ def run_speed(
             obs = ObservationLayout(terms, state).compute(state).clamp(-spec.observation_clip, spec.observation_clip)
             with torch.inference_mode():
                 commands, actions = controller(obs)
-            cpg.mu[:], cpg.nu[:] = commands[:, 0:4], commands[:, 4:8]
+            rhythm, offsets = commands[:, :num_spinal], commands[:, num_spinal:]
+            cpg.set_rhythm(controller.spinal_map.block(rhythm, "mu"), controller.spinal_map.block(rhythm, "nu"))
             if controller.hierarchical:
-                cpg.x_off[:], cpg.z_off[:] = commands[:, 8:12], commands[:, 12:16]
+                cpg.set_offsets(
+                    controller.offset_map.block(offsets, "x_off"), controller.offset_map.block(offsets, "z_off")
+                )
             cpg.begin_policy_step()
             for _ in range(spec.decimation):
                 qpos_wp.numpy()[0] = robot.qpos()
