@@ -36,3 +36,14 @@ def test_a_task_in_one_file_plus_one_register_line(cpu_device: str) -> None:
     assert obs["policy"].shape == (2, env.num_obs) and rewards.shape == (2,)
     weights = {name: weight for name, _, weight in env.rewards.terms}
     assert weights["linear_velocity"] == pytest.approx(5.0 * env.dt)
+
+
+@pytest.mark.parametrize("name", ["a1_spinal", "a1_descending", "a1_descending_climb"])
+def test_every_committed_policy_loads_into_its_tasks_env(name: str, cpu_device: str) -> None:
+    from hiercpg import committed_policy
+    from hiercpg.eval import task_policy
+
+    task = get_task(name)
+    env = task.env_class(dataclasses.replace(task.make_env_cfg(), num_envs=1), cpu_device)
+    actor = task_policy(task, env, str(committed_policy(name)), cpu_device)  # sizes, task and contract checked
+    assert actor(env.get_observations()).shape == (1, env.num_actions)

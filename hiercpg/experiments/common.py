@@ -14,9 +14,9 @@ from hiercpg.cli import ArgumentParser, positive_int
 from hiercpg.cpg import LEG_NAMES
 from hiercpg.envs.config import InitStateCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
-from hiercpg.eval import eval_env_cfg
+from hiercpg.eval import eval_env_cfg, task_policy
 from hiercpg.registry import Task
-from hiercpg.rl.policy import act, load_actor
+from hiercpg.rl.policy import act
 from hiercpg.terrain import CurriculumTerrainCfg
 
 
@@ -145,16 +145,7 @@ def source_env(
 
 def descending_policy(env: DescendingEnv, source: PolicySource, device: str):
     """The source's trained descending actor (checked against its task), reading the env's 'policy' group."""
-    return load_actor(
-        source.checkpoint,
-        env.get_observations(),
-        ["policy"],
-        env.num_actions,
-        source.task.make_train_cfg(),
-        source.task.name,
-        device,
-        env.policy_contract(),
-    )
+    return task_policy(source.task, env, source.checkpoint, device)
 
 
 class FootTrace:
