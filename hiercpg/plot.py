@@ -52,6 +52,23 @@ def drop_restart(series: list[tuple[int, float]], iterations: int) -> list[tuple
     return [(step, value) for step, value in series if step >= start]
 
 
+UNITS = {
+    "Episode_Reward/": "episode sum / s",  # the env logs each term's episode sum over the episode length in s
+    "Train/mean_reward": "episode sum",
+    "Train/mean_episode_length": "policy steps",
+    "Curriculum/level_": "row",
+    "Curriculum/share": "share",
+    "Episode_Termination/": "share of episodes",
+}
+
+
+def axis_label(tags: list[str], one_axis: bool) -> str:
+    """The y label of a panel: the tag's name and what it counts (so a reward is not read as m/s)."""
+    units = {unit for tag in tags for prefix, unit in UNITS.items() if tag.startswith(prefix)}
+    unit = f" [{units.pop()}]" if len(units) == 1 else ""
+    return ("value" if one_axis else tags[0].split("/")[-1]) + unit
+
+
 def main(argv: list[str] | None = None) -> Path:
     """Write the PNG; returns its path."""
     parser = ArgumentParser(prog="python -m hiercpg.plot", description=__doc__)
@@ -96,7 +113,7 @@ def main(argv: list[str] | None = None) -> Path:
         for first in resumed_at:
             if first is not None:
                 ax.axvline(first, color="0.6", linewidth=0.8, linestyle=":")
-        ax.set_ylabel("value" if args.one_axis else panel[0].split("/")[-1], fontsize=8)
+        ax.set_ylabel(axis_label(panel, args.one_axis), fontsize=8)
         if args.ylim:
             ax.set_ylim(*args.ylim)
         ax.grid(alpha=0.3)

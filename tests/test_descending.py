@@ -129,6 +129,18 @@ def test_curriculum_terrain_has_every_type(spinal_file: Path, cpu_device: str) -
     assert "Curriculum/level_gaps" in extras["log"]
 
 
+def test_an_early_time_out_is_judged_over_the_time_it_ran(spinal_file: Path, cpu_device: str) -> None:
+    env = DescendingEnv(descending_cfg(spinal_file, num_envs=2), cpu_device)
+    env.terrain.levels[:] = 3
+    env.commands[:, :2] = torch.tensor([1.0, 0.0])
+    env.episode_start_xy[:] = env.sim.qpos[:, 0:2] - torch.tensor([2.0, 0.0])  # both walked 2 m ...
+    env.episode_length_buf[:] = 300  # ... in 3 s of a 20 s episode
+    everyone = torch.ones(2, dtype=torch.bool)
+    env._reset_terrain(everyone, time_outs=torch.tensor([True, False]))
+    # A time-out after 3 s at 1 m/s asks for 1.5 m: kept. A fall is judged over the full episode (10 m): down.
+    assert env.terrain.levels.tolist() == [3, 2]
+
+
 def test_curriculum_levels_survive_a_resume(spinal_file: Path, cpu_device: str, tmp_path: Path) -> None:
     from hiercpg.registry import get_task
     from hiercpg.rl.runner import Runner

@@ -68,3 +68,9 @@ def test_a_resumed_runs_first_episode_of_statistics_is_left_out(tmp_path: Path) 
     assert plot.episode_iterations(tmp_path) == 0  # no config.json
     series = plot.read_scalars(resumed, ["Train/mean_reward"])["Train/mean_reward"]
     assert [step for step, _ in plot.drop_restart(series, 20)] == list(range(120, 130))
+
+
+def test_axis_labels_say_what_a_tag_counts() -> None:
+    assert plot.axis_label(["Episode_Reward/linear_velocity"], False) == "linear_velocity [episode sum / s]"
+    assert plot.axis_label(["Curriculum/level_gaps", "Curriculum/level_uneven"], True) == "value [row]"
+    assert plot.axis_label(["Policy/mean_std"], False) == "mean_std"

@@ -16,8 +16,8 @@ from hiercpg import committed_policy
 from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
 from hiercpg.envs.config import SPINAL_REWARDS, EnvCfg, HeightScanCfg, InitStateCfg, ObservationCfg, RewardCfg
-from hiercpg.envs.legged_env import LeggedEnv, policy_contract
-from hiercpg.policies import ActionMap, offset_blocks
+from hiercpg.envs.legged_env import LeggedEnv
+from hiercpg.policies import ActionMap, offset_blocks, policy_contract
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import load_actor
 from hiercpg.sim import SimulationCfg

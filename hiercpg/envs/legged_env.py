@@ -18,23 +18,16 @@ from tensordict import TensorDict
 
 from hiercpg.cpg import LEG_SIDES, inverse_kinematics
 from hiercpg.delays import SENSOR_GROUPS, ObservationDelays
-from hiercpg.envs.config import EnvCfg, HeightScanCfg
+from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.rewards import RewardTable
 from hiercpg.envs.robot import build_model, check_joint_order, foot_sensor_columns
 from hiercpg.envs.state import RobotState, make_robot_state
 from hiercpg.math import quat_from_euler, quat_to_euler, yaw_rotate
-from hiercpg.policies import ActionMap, rhythm_blocks
+from hiercpg.policies import ActionMap, policy_contract, rhythm_blocks
 from hiercpg.sim import Simulation, TorchGraph
 from hiercpg.sim.actuation import CentralPatternGenerator
 from hiercpg.terrain import Terrain
-
-
-def policy_contract(action_map: ActionMap, height_scan: HeightScanCfg | None) -> dict:
-    """What a policy was trained against beyond its sizes: its action map and height scan. Saved with every
-    checkpoint and actor file; loading a policy into an env with another contract is refused."""
-    scan = None if height_scan is None else {"x": list(height_scan.x), "y": list(height_scan.y)}
-    return {"action_map": action_map.describe(), "height_scan": scan}
 
 
 class StepOutputs(NamedTuple):
@@ -185,7 +178,7 @@ class LeggedEnv(VecEnv):
         dones = terminated | time_outs
         rewards = torch.where(invalid, 0.0, self.rewards.compute(self.state))
         finished_count, finished = self._finished_episode_stats(dones, time_outs)
-        self._reset_terrain(dones)
+        self._reset_terrain(dones, time_outs=time_outs)
         log = {
             "Sim/nonfinite_worlds_per_step": nonfinite.sum().float(),
             "Sim/overflow_worlds_per_step": overflow.sum().float(),
@@ -339,10 +332,16 @@ class LeggedEnv(VecEnv):
         self.sim.reset(mask)
         self._reset_state(mask)
 
-    def _reset_terrain(self, mask: torch.Tensor, update_curriculum: bool = True) -> None:
-        """The terrain curriculum promotes or demotes the finishing envs by the distance they walked."""
+    def _reset_terrain(
+        self, mask: torch.Tensor, update_curriculum: bool = True, time_outs: torch.Tensor | None = None
+    ) -> None:
+        """The curriculum moves the finishing envs by the distance walked vs commanded over the episode, an
+        early time-out (runs start at random episode lengths) over the time it ran: a (re)start demotes nobody."""
         walked = torch.linalg.vector_norm(self.sim.qpos[:, 0:2] - self.episode_start_xy, dim=1)
-        commanded = torch.linalg.vector_norm(self.commands[:, :2], dim=1) * self.cfg.episode_length_s
+        duration = torch.full_like(walked, self.cfg.episode_length_s)
+        if time_outs is not None:
+            duration = torch.where(time_outs, (self.episode_length_buf * self.dt).clamp(max=duration), duration)
+        commanded = torch.linalg.vector_norm(self.commands[:, :2], dim=1) * duration
         self.terrain.reset(mask, walked, commanded, update_curriculum)
 
     def _reset_state(self, mask: torch.Tensor) -> None:
