@@ -40,6 +40,7 @@ def main(argv: list[str] | None = None) -> Path | None:
 def _train(args: argparse.Namespace, started: float) -> Path | None:
     import torch
 
+    from hiercpg.envs.descending_env import DescendingEnvCfg
     from hiercpg.registry import get_task
     from hiercpg.rl.distributed import configure_nccl, rank_setup
     from hiercpg.rl.runner import Runner, dump_config, new_run_dir
@@ -60,8 +61,8 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     max_iterations = args.max_iterations or (train_cfg.cpu_max_iterations if on_cpu else train_cfg.max_iterations)
     env_cfg = dataclasses.replace(env_cfg, num_envs=num_envs)
     if args.spinal_checkpoint:
-        if not hasattr(env_cfg, "spinal_checkpoint"):
-            raise UsageError(f"--spinal_checkpoint applies to a1_descending, not to task '{task.name}'")
+        if not isinstance(env_cfg, DescendingEnvCfg):
+            raise UsageError(f"--spinal_checkpoint applies to hierarchical tasks, not to task '{task.name}'")
         env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
     train_cfg = dataclasses.replace(
         train_cfg,

@@ -217,10 +217,9 @@ class EnvRecorder:
         and how many of the robot's episodes ended."""
         vx_cmd = env.commands[self.robots, 0].tolist()
         vx = env.state.base_lin_vel_b[self.robots, 0].tolist()
-        terrain = getattr(env.terrain, "describe", None)
         lines = []
         for k, robot in enumerate(self.robots):
-            where = f"  {terrain(robot)}" if terrain is not None else ""
+            where = f"  {env.terrain.describe(robot)}".rstrip()
             lines.append(f"vx {vx[k]:.2f}/{vx_cmd[k]:.2f} m/s{where}  resets {self.resets[k]}")
         return lines
 

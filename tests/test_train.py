@@ -77,7 +77,7 @@ def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.
         (["--resume", "--checkpoint", "/nonexistent/model_5.pt"], "does not exist"),
         (["--device", "tpu"], "unknown device"),
         (["--task", "a1_descending", "--spinal_checkpoint", "/nonexistent/a1_spinal.pt"], "does not exist"),
-        (["--spinal_checkpoint", "x.pt"], "applies to a1_descending"),
+        (["--spinal_checkpoint", "x.pt"], "applies to hierarchical tasks"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path: Path, args: list[str], message: str) -> None:

@@ -72,6 +72,10 @@ class FlatTerrain:
     def log(self) -> dict[str, torch.Tensor]:
         return {}
 
+    def describe(self, env: int) -> str:
+        """A short label of one env's terrain (videos): none on flat ground."""
+        return ""
+
     def training_state(self) -> dict[str, torch.Tensor]:
         return {}
 
