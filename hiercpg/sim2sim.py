@@ -28,7 +28,6 @@ from hiercpg import A1_XML
 from hiercpg.cli import ArgumentParser, UsageError, fail, first_line, positive_int
 from hiercpg.controller import ControllerSpec, CpgController, read_metadata
 from hiercpg.cpg import JOINT_NAMES, LEG_NAMES
-from hiercpg.envs.descending_env import DESCENDING_TERMS
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import make_robot_state
 from hiercpg.math import quat_from_euler
@@ -36,6 +35,7 @@ from hiercpg.rl.checkpoints import CheckpointError, load_tensors
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import make_actor
 from hiercpg.sim.actuation import CentralPatternGenerator
+from hiercpg.tasks.a1_descending import DESCENDING_TERMS
 
 KNOWN_TERMS = {term.name: term for term in DESCENDING_TERMS}
 

@@ -9,10 +9,11 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from hiercpg.envs.config import EnvCfg, InitStateCfg
+from hiercpg.envs.config import EnvCfg, InitStateCfg, ObservationCfg
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import make_actor, save_actor
 from hiercpg.sim import resolve_device
+from hiercpg.tasks import a1_spinal
 
 CPU = "cpu"
 
@@ -22,7 +23,12 @@ def small_cfg(num_envs: int = 4, **changes: object) -> EnvCfg:
     quiet_start = InitStateCfg(
         xy_range=0.0, roll_pitch_range=0.0, joint_pos_range=0.0, base_lin_vel_range=0.0, base_ang_vel_range=0.0
     )
-    return dataclasses.replace(EnvCfg(), num_envs=num_envs, init_state=quiet_start, **changes)
+    return dataclasses.replace(a1_spinal.env_cfg(), num_envs=num_envs, init_state=quiet_start, **changes)
+
+
+def quiet_observations() -> ObservationCfg:
+    """The spinal task's observation terms without observation noise (deterministic comparisons)."""
+    return dataclasses.replace(a1_spinal.env_cfg().observations, add_noise=False)
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

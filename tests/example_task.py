@@ -7,18 +7,22 @@ from __future__ import annotations
 
 import dataclasses
 
-from hiercpg.envs.config import SPINAL_REWARDS, CommandCfg, EnvCfg, RewardCfg
+from hiercpg.envs.config import CommandCfg, EnvCfg, RewardCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.envs.rewards import RewardTerm
 from hiercpg.registry import Task, register, task_names
 from hiercpg.rl.config import TrainCfg
+from hiercpg.tasks import a1_spinal
+from hiercpg.tasks.a1_spinal import SPINAL_REWARDS
 
 NAME = "a1_spinal_slow"
 
 
 def env_cfg() -> EnvCfg:
     rewards = tuple(RewardTerm(t.name, t.function, 5.0) if t.name == "linear_velocity" else t for t in SPINAL_REWARDS)
-    return dataclasses.replace(EnvCfg(), commands=CommandCfg(vx_range=(0.3, 0.8)), rewards=RewardCfg(terms=rewards))
+    return dataclasses.replace(
+        a1_spinal.env_cfg(), commands=CommandCfg(vx_range=(0.3, 0.8)), rewards=RewardCfg(terms=rewards)
+    )
 
 
 def train_cfg() -> TrainCfg:

@@ -40,11 +40,10 @@ def test_bad_delays_are_refused() -> None:
 
 
 def test_env_delays_only_the_chosen_group_of_the_chosen_policy(cpu_device: str) -> None:
-    from hiercpg.envs.config import ObservationCfg
     from hiercpg.envs.legged_env import LeggedEnv
-    from tests.conftest import small_cfg
+    from tests.conftest import quiet_observations, small_cfg
 
-    cfg = small_cfg(2, observations=ObservationCfg(add_noise=False), delay=DelayCfg(steps=3, groups=("imu",)))
+    cfg = small_cfg(2, observations=quiet_observations(), delay=DelayCfg(steps=3, groups=("imu",)))
     env = LeggedEnv(cfg, cpu_device)
     imu = env.obs_layout.group_columns("imu")
     other = [c for c in range(env.num_obs) if c not in imu]
@@ -65,11 +64,10 @@ def test_per_env_delays_read_each_envs_own_past() -> None:
 
 
 def test_env_set_delays_per_env_and_per_policy(cpu_device: str) -> None:
-    from hiercpg.envs.config import ObservationCfg
     from hiercpg.envs.legged_env import LeggedEnv
-    from tests.conftest import small_cfg
+    from tests.conftest import quiet_observations, small_cfg
 
-    env = LeggedEnv(small_cfg(3, observations=ObservationCfg(add_noise=False)), cpu_device)
+    env = LeggedEnv(small_cfg(3, observations=quiet_observations()), cpu_device)
     joints = env.delay_columns(("joints",))
     env.set_delays(
         torch.tensor([0, 2, 2]),

@@ -16,6 +16,7 @@ from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import make_actor, save_actor
+from hiercpg.tasks import a1_descending
 from hiercpg.terrain import CurriculumTerrainCfg
 from tests.conftest import small_cfg
 
@@ -32,7 +33,7 @@ def spinal_file(tmp_path_factory: pytest.TempPathFactory, cpu_device: str) -> Pa
 
 
 def descending_cfg(spinal: Path, num_envs: int = 5) -> DescendingEnvCfg:
-    return dataclasses.replace(DescendingEnvCfg(), num_envs=num_envs, spinal_checkpoint=str(spinal))
+    return dataclasses.replace(a1_descending.env_cfg(), num_envs=num_envs, spinal_checkpoint=str(spinal))
 
 
 def test_observation_groups_and_the_spinal_slice(spinal_file: Path, cpu_device: str) -> None:

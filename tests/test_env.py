@@ -10,10 +10,11 @@ import pytest
 import torch
 
 from hiercpg import RESOURCES_DIR
-from hiercpg.envs.config import SPINAL_REWARDS, ObservationCfg, TerminationCfg
+from hiercpg.envs.config import TerminationCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.sim import SimulationCfg
-from tests.conftest import small_cfg
+from hiercpg.tasks.a1_spinal import SPINAL_REWARDS
+from tests.conftest import quiet_observations, small_cfg
 
 
 @pytest.fixture(scope="module")
@@ -112,9 +113,9 @@ def test_base_velocity_frames_match_mujoco_sensors(cpu_device: str) -> None:
 
 def test_graph_replay_equals_eager_stepping(cpu_device: str) -> None:
     torch.manual_seed(0)
-    graph_env = LeggedEnv(small_cfg(2, observations=ObservationCfg(add_noise=False)), cpu_device)
+    graph_env = LeggedEnv(small_cfg(2, observations=quiet_observations()), cpu_device)
     eager_env = LeggedEnv(
-        small_cfg(2, observations=ObservationCfg(add_noise=False), sim=SimulationCfg(use_graph=False)), cpu_device
+        small_cfg(2, observations=quiet_observations(), sim=SimulationCfg(use_graph=False)), cpu_device
     )
     assert graph_env.sim.uses_graph and not eager_env.sim.uses_graph
     actions = torch.rand(10, 2, 8) * 2 - 1

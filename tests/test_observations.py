@@ -5,11 +5,12 @@ from __future__ import annotations
 import torch
 
 from hiercpg.envs import observations as obs
+from hiercpg.tasks.a1_spinal import SPINAL_TERMS
 from tests.test_rewards import make_state
 
 
 def test_the_spinal_layout_is_derived_from_its_terms() -> None:
-    layout = obs.ObservationLayout(obs.SPINAL_TERMS, make_state(3))
+    layout = obs.ObservationLayout(SPINAL_TERMS, make_state(3))
     widths = {name: s.stop - s.start for name, s in layout.slices.items()}
     assert widths == {
         "cpg_r": 4,

@@ -10,9 +10,9 @@ import dataclasses
 import pytest
 import torch
 
-from hiercpg.envs.config import CommandCfg, ObservationCfg
+from hiercpg.envs.config import CommandCfg
 from hiercpg.sim import SimulationCfg, TorchGraph
-from tests.conftest import small_cfg
+from tests.conftest import quiet_observations, small_cfg
 
 
 def test_disabled_graph_runs_the_function_every_call() -> None:
@@ -44,7 +44,7 @@ def _deterministic_env(capture: bool):
 
     cfg = small_cfg(
         32,
-        observations=ObservationCfg(add_noise=False),
+        observations=quiet_observations(),
         commands=CommandCfg(vx_range=(1.0, 1.0)),
         sim=dataclasses.replace(SimulationCfg(), capture_env_step=capture),
     )

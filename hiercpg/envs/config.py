@@ -76,27 +76,18 @@ class HeightScanCfg:
 class ObservationCfg:
     """Policy observation terms; the critic sees the same terms without noise."""
 
-    terms: tuple[obs.ObsTerm, ...] = obs.SPINAL_TERMS
+    terms: tuple[obs.ObsTerm, ...] = ()
+    """The task's terms, in order (hiercpg/tasks); the env refuses an empty list."""
     add_noise: bool = True
     clip: float = 100.0
-
-
-SPINAL_REWARDS: tuple[rew.RewardTerm, ...] = (
-    rew.RewardTerm("linear_velocity", rew.linear_velocity, 10.0),
-    rew.RewardTerm("orientation", rew.orientation, 20.0),
-    rew.RewardTerm("orientation_yaw", rew.orientation_yaw, 30.0),
-    rew.RewardTerm("power", rew.power, 0.01),
-    rew.RewardTerm("locomotion_distance", rew.locomotion_distance, 800.0),
-    rew.RewardTerm("feet_contact_forces", rew.feet_contact_forces, 0.1),
-)
-"""Table I, phase 1 (weights in units of dt)."""
 
 
 @dataclass(frozen=True)
 class RewardCfg:
     """Explicit reward terms (name, function, weight in units of dt) and their shared constants."""
 
-    terms: tuple[rew.RewardTerm, ...] = SPINAL_REWARDS
+    terms: tuple[rew.RewardTerm, ...] = ()
+    """The task's terms (hiercpg/tasks)."""
     params: rew.RewardParams = field(default_factory=rew.RewardParams)
     contact_force_threshold: float = 1.0
     """A foot is in contact when its net contact force exceeds this [N]."""

@@ -14,28 +14,13 @@ from tensordict import TensorDict
 
 from hiercpg import committed_policy
 from hiercpg.envs import observations as obs
-from hiercpg.envs import rewards as rew
-from hiercpg.envs.config import SPINAL_REWARDS, EnvCfg, HeightScanCfg, InitStateCfg, ObservationCfg, RewardCfg
+from hiercpg.envs.config import EnvCfg, HeightScanCfg, InitStateCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.policies import ActionMap, offset_blocks, policy_contract
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import load_actor
 from hiercpg.sim import SimulationCfg
 from hiercpg.terrain import CurriculumTerrainCfg, TerrainCfg
-
-DESCENDING_REWARDS: tuple[rew.RewardTerm, ...] = (
-    *(rew.RewardTerm(t.name, t.function, 0.01) if t.name == "feet_contact_forces" else t for t in SPINAL_REWARDS),
-    rew.RewardTerm("feet_stumble", rew.feet_stumble, 1.0),
-    rew.RewardTerm("descending_action", rew.descending_action, 0.001),
-    rew.RewardTerm("feet_vertical_surface", rew.feet_vertical_surface, 1.0),
-)
-"""Table I, phase 2: phase 1's terms with the contact-force weight at 0.01 dt, plus stumble, action and
-vertical-surface penalties (the paper gives no weight for the last; 1 dt per foot here)."""
-
-DESCENDING_TERMS: tuple[obs.ObsTerm, ...] = (
-    *obs.SPINAL_TERMS,
-    obs.ObsTerm("height_map", obs.base_height_over_map, scale=5.0, noise=0.1, group="vision"),
-)
 
 
 @dataclass(frozen=True)
@@ -52,12 +37,11 @@ class OffsetCfg:
 
 @dataclass(frozen=True)
 class DescendingEnvCfg(EnvCfg):
-    """Curriculum terrain, height map, phase-2 rewards and the frozen spinal policy's checkpoint."""
+    """Curriculum terrain, height map, offsets and the frozen spinal policy (its checkpoint and observation
+    terms); the tasks give the observation and reward terms."""
 
     terrain: TerrainCfg = field(default_factory=CurriculumTerrainCfg)
     height_scan: HeightScanCfg | None = field(default_factory=HeightScanCfg)
-    observations: ObservationCfg = field(default_factory=lambda: ObservationCfg(terms=DESCENDING_TERMS))
-    rewards: RewardCfg = field(default_factory=lambda: RewardCfg(terms=DESCENDING_REWARDS))
     init_state: InitStateCfg = field(default_factory=lambda: InitStateCfg(xy_range=0.3))
     sim: SimulationCfg = field(default_factory=lambda: SimulationCfg(nconmax=64, njmax=192))
     """Box terrain: up to ~50 broadphase pairs per world next to risers (nconmax=24 overflowed on the
@@ -65,8 +49,8 @@ class DescendingEnvCfg(EnvCfg):
     offsets: OffsetCfg = field(default_factory=OffsetCfg)
     spinal_checkpoint: str = str(committed_policy("a1_spinal"))
     """The phase-1 actor (an exported actor file or a training checkpoint of a1_spinal)."""
-    spinal_terms: tuple[obs.ObsTerm, ...] = obs.SPINAL_TERMS
-    """What the spinal actor reads: the first columns of the policy observation."""
+    spinal_terms: tuple[obs.ObsTerm, ...] = ()
+    """What the spinal actor reads: the first columns of the policy observation (the spinal task's terms)."""
 
 
 class DescendingEnv(LeggedEnv):

@@ -51,6 +51,8 @@ class LeggedEnv(VecEnv):
     def __init__(self, cfg: EnvCfg, device: str) -> None:
         if cfg.num_envs < 1:
             raise ValueError(f"num_envs must be at least 1 (got {cfg.num_envs})")
+        if not cfg.observations.terms or not cfg.rewards.terms:
+            raise ValueError("the env config lists no observation or reward terms (the tasks in hiercpg/tasks do)")
         self.cfg = cfg
         self.device = device
         self.num_envs = cfg.num_envs

@@ -81,23 +81,6 @@ def base_height_over_map(s: RobotState) -> torch.Tensor:
     return (s.base_pos_w[:, 2:3] - 0.5 - s.height_map).clamp(-1.0, 1.0)
 
 
-# The spinal observation of Section III-A-2, in the paper's order.
-SPINAL_TERMS: tuple[ObsTerm, ...] = (
-    ObsTerm("cpg_r", cpg_amplitude, group="cpg"),
-    ObsTerm("cpg_r_dot", cpg_amplitude_rate, scale=1.0 / 30.0, group="cpg"),
-    ObsTerm("cpg_theta", cpg_phase, scale=1.0 / torch.pi, group="cpg"),
-    ObsTerm("cpg_theta_dot", cpg_phase_rate, scale=1.0 / 30.0, group="cpg"),
-    ObsTerm("last_action", spinal_action, group="action"),
-    ObsTerm("command", velocity_command, scale=2.0, group="command"),
-    ObsTerm("foot_contact", foot_contact, group="contacts"),
-    ObsTerm("projected_gravity", projected_gravity, noise=0.05, group="imu"),
-    ObsTerm("base_lin_vel", base_lin_vel, scale=2.0, noise=0.1, group="imu"),
-    ObsTerm("base_ang_vel", base_ang_vel, scale=0.25, noise=0.2, group="imu"),
-    ObsTerm("joint_pos", joint_pos, noise=0.01, group="joints"),
-    ObsTerm("joint_vel", joint_vel, scale=0.05, noise=1.5, group="joints"),
-)
-
-
 class ObservationLayout:
     """Sizes, slices and noise vector of an ordered term list, derived by evaluating the terms once."""
 

@@ -82,10 +82,10 @@ def parse_experiment_args(parser: ArgumentParser, argv: list[str] | None, experi
     return args
 
 
-def course_env_cfg(columns: np.ndarray, base: DescendingEnvCfg | None = None) -> DescendingEnvCfg:
-    """The descending env (base: a task's config, default a1_descending's) on one fixed course for every env."""
+def course_env_cfg(columns: np.ndarray, base: DescendingEnvCfg) -> DescendingEnvCfg:
+    """The descending env of a task's config (base) on one fixed course for every env."""
     terrain = CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)
-    return dataclasses.replace(base or DescendingEnvCfg(), terrain=terrain)
+    return dataclasses.replace(base, terrain=terrain)
 
 
 def walk_course(

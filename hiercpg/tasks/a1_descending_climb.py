@@ -19,8 +19,10 @@ import dataclasses
 
 from hiercpg.envs import rewards as rew
 from hiercpg.envs.config import HeightScanCfg, RewardCfg
-from hiercpg.envs.descending_env import DESCENDING_REWARDS, DescendingEnv, DescendingEnvCfg, OffsetCfg
+from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg, OffsetCfg
 from hiercpg.rl.config import PolicyCfg, TrainCfg
+from hiercpg.tasks import a1_descending
+from hiercpg.tasks.a1_descending import DESCENDING_REWARDS
 
 ENV_CLASS = DescendingEnv
 
@@ -35,7 +37,7 @@ def env_cfg() -> DescendingEnvCfg:
     """a1_descending with wider, zero-centred offsets, a scan over the hind feet and a real action penalty;
     16384 envs on a GPU (the curriculum env ran 654-710 k policy steps/s there on an H100, 4x 4096's PPO rate)."""
     return dataclasses.replace(
-        DescendingEnvCfg(),
+        a1_descending.env_cfg(),
         num_envs=16384,
         offsets=CLIMB_OFFSETS,
         height_scan=CLIMB_SCAN,

@@ -16,9 +16,10 @@ import numpy as np
 import torch
 
 from hiercpg import RESOURCES_DIR
-from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
+from hiercpg.envs.descending_env import DescendingEnv
 from hiercpg.experiments.common import course_env_cfg, hierarchy_env
 from hiercpg.sim import SimulationCfg, resolve_device
+from hiercpg.tasks import a1_descending
 from hiercpg.terrain.courses import course_from_segments
 
 
@@ -29,9 +30,16 @@ def main() -> None:
     if which == "course":
         segments = json.loads((RESOURCES_DIR / "courses" / "paper_course.json").read_text())
         columns, _ = course_from_segments(segments, 0.31, np.random.default_rng(0))
-        env = hierarchy_env(dataclasses.replace(course_env_cfg(columns), sim=generous), 8, 1.0, 20.0, device, None)
+        env = hierarchy_env(
+            dataclasses.replace(course_env_cfg(columns, a1_descending.env_cfg()), sim=generous),
+            8,
+            1.0,
+            20.0,
+            device,
+            None,
+        )
     else:
-        env = DescendingEnv(dataclasses.replace(DescendingEnvCfg(), num_envs=20, sim=generous), device)
+        env = DescendingEnv(dataclasses.replace(a1_descending.env_cfg(), num_envs=20, sim=generous), device)
     data = env.sim.data
     most_contacts = most_rows = 0
     torch.manual_seed(0)
