@@ -24,6 +24,11 @@ def main(argv: list[str] | None = None) -> Path | None:
     parser.add_argument(
         "--spinal_checkpoint", help="a1_descending: the frozen spinal actor (default: the committed one)"
     )
+    parser.add_argument(
+        "--randomize_delay_ms",
+        type=int,
+        help="train with sensor delays: every episode delays IMU, joints and height map by 0..this many ms",
+    )
     parser.add_argument("--distributed", action="store_true", help="multi-GPU under torchrun (one rank per GPU)")
     parser.add_argument("--video", action="store_true", help="record clips of 4 robots into <run>/videos/")
     parser.add_argument("--video_interval", type=positive_int, default=100, help="iterations between clips")
@@ -40,6 +45,7 @@ def main(argv: list[str] | None = None) -> Path | None:
 def _train(args: argparse.Namespace, started: float) -> Path | None:
     import torch
 
+    from hiercpg.delays import randomised_delay
     from hiercpg.envs.descending_env import DescendingEnvCfg
     from hiercpg.registry import get_task
     from hiercpg.rl.distributed import configure_nccl, rank_setup
@@ -64,6 +70,9 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         if not isinstance(env_cfg, DescendingEnvCfg):
             raise UsageError(f"--spinal_checkpoint applies to hierarchical tasks, not to task '{task.name}'")
         env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
+    if args.randomize_delay_ms is not None:
+        policy_dt = env_cfg.physics_dt * env_cfg.decimation
+        env_cfg = dataclasses.replace(env_cfg, delay=randomised_delay(args.randomize_delay_ms, policy_dt))
     train_cfg = dataclasses.replace(
         train_cfg,
         seed=rank.seed,

@@ -21,15 +21,27 @@ class DelayCfg:
     """Observation term groups to delay: "imu", "joints", "vision", "contacts", ... ("all" = every sensor)."""
     policy: str = "both"
     """"spinal", "descending" or "both": whose inputs are delayed."""
+    max_steps: int = 0
+    """Training randomisation: if > 0, every episode of every env draws its delay uniformly from 0..max_steps
+    policy steps (for these groups and policies), and `steps` is not used."""
 
     def __post_init__(self) -> None:
-        if self.steps < 0:
-            raise ValueError(f"a delay cannot be negative (got {self.steps} steps)")
+        if self.steps < 0 or self.max_steps < 0:
+            raise ValueError(f"a delay cannot be negative (got steps={self.steps}, max_steps={self.max_steps})")
         if self.policy not in ("spinal", "descending", "both"):
             raise ValueError(f"delay policy must be spinal, descending or both (got '{self.policy}')")
 
 
 SENSOR_GROUPS = ("imu", "joints", "vision", "contacts")
+
+
+def randomised_delay(max_ms: int, policy_dt: float) -> DelayCfg:
+    """Delay randomisation for training: the IMU, joint states and height map of both policies' inputs,
+    delayed by a fresh draw from 0..max_ms in every episode (max_ms a multiple of the policy step)."""
+    step_ms = round(policy_dt * 1000)
+    if max_ms <= 0 or max_ms % step_ms:
+        raise ValueError(f"the delay randomisation maximum must be a positive multiple of {step_ms} ms (got {max_ms})")
+    return DelayCfg(max_steps=max_ms // step_ms, groups=("imu", "joints", "vision"), policy="both")
 
 
 class DelayBuffer:
@@ -78,15 +90,30 @@ class ObservationDelays:
             torch.zeros(num_envs, dtype=torch.bool),
         )
 
-    def set(self, steps: torch.Tensor, columns: torch.Tensor, spinal: torch.Tensor, descending: torch.Tensor) -> None:
-        """steps (N,) policy steps, columns (N, num_obs) which columns, spinal/descending (N,) whose inputs.
-        Histories restart from the next observation."""
-        max_delay = int(steps.max())
+    def set(
+        self,
+        steps: torch.Tensor,
+        columns: torch.Tensor,
+        spinal: torch.Tensor,
+        descending: torch.Tensor,
+        capacity: int = 0,
+    ) -> None:
+        """steps (N,) policy steps, columns (N, num_obs) which columns, spinal/descending (N,) whose inputs;
+        capacity: the longest delay resample() may draw later. Histories restart from the next observation."""
+        max_delay = max(int(steps.max()), capacity)
         self._buffer = DelayBuffer(self.num_envs, self.num_obs, max_delay, self.device) if max_delay else None
         self._steps = steps.to(self.device).long()
-        self._mask = columns.to(self.device) & (self._steps > 0).unsqueeze(1)
+        self._columns = columns.to(self.device)
+        self._mask = self._columns & (self._steps > 0).unsqueeze(1)
         self.spinal, self.descending = spinal.to(self.device), descending.to(self.device)
         self._restart.fill_(True)
+
+    def resample(self, envs: torch.Tensor, max_steps: int) -> None:
+        """New delays drawn uniformly from 0..max_steps for the envs where envs (N,) is True (training
+        randomisation, at their episode start); in place, so it can run inside a captured graph."""
+        drawn = torch.randint(0, max_steps + 1, (self.num_envs,), device=self.device)
+        self._steps.copy_(torch.where(envs, drawn, self._steps))
+        self._mask.copy_(self._columns & (self._steps > 0).unsqueeze(1))
 
     def apply(self, obs: torch.Tensor, just_reset: torch.Tensor) -> torch.Tensor:
         """obs (N, num_obs) with each env's delayed columns taken from its delay's policy steps ago."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from hiercpg.delays import DelayBuffer, DelayCfg
+from hiercpg.delays import DelayBuffer, DelayCfg, ObservationDelays
 
 
 def test_a_delay_of_k_steps_returns_the_value_from_k_steps_ago() -> None:
@@ -84,3 +84,44 @@ def test_env_set_delays_per_env_and_per_policy(cpu_device: str) -> None:
     assert torch.equal(obs["policy"][1, joints], past[1, joints])  # 2-step delay of the joint states
     assert torch.equal(obs["policy"][1, ~joints], clean[-1][1, ~joints])
     assert torch.equal(obs["policy"][2], clean[-1][2])  # delayed, but only for the descending policy
+
+
+def test_resampled_delays_stay_in_range_and_change_only_the_chosen_envs() -> None:
+    delays = ObservationDelays(num_envs=200, num_obs=4, device="cpu")
+    columns = torch.tensor([True, False, True, False]).expand(200, -1)
+    delays.set(
+        torch.zeros(200, dtype=torch.long),
+        columns,
+        torch.ones(200, dtype=torch.bool),
+        torch.ones(200, dtype=torch.bool),
+        capacity=5,
+    )
+    first_half = torch.arange(200) < 100
+    delays.resample(first_half, 5)
+    drawn = delays._steps.clone()
+    assert set(drawn[:100].tolist()) == set(range(6)) and (drawn[100:] == 0).all()
+    delays.resample(~first_half, 5)
+    assert torch.equal(delays._steps[:100], drawn[:100]) and set(delays._steps[100:].tolist()) == set(range(6))
+    # Each env reads its own delay from its own past, on the chosen columns only.
+    for step in range(7):
+        out = delays.apply(torch.full((200, 4), float(step)), just_reset=torch.zeros(200, dtype=torch.bool))
+    expected = (6 - delays._steps).float()
+    assert torch.equal(out[:, 0], expected) and torch.equal(out[:, 2], expected) and (out[:, 1] == 6.0).all()
+
+
+def test_training_delay_randomisation_draws_a_delay_per_episode(cpu_device: str) -> None:
+    from hiercpg.delays import randomised_delay
+    from hiercpg.envs.legged_env import LeggedEnv
+    from tests.conftest import small_cfg
+
+    delay = randomised_delay(50, policy_dt=0.01)
+    assert (delay.max_steps, delay.groups, delay.policy) == (5, ("imu", "joints", "vision"), "both")
+    with pytest.raises(ValueError, match="positive multiple of 10 ms"):
+        randomised_delay(25, policy_dt=0.01)
+    env = LeggedEnv(small_cfg(16, episode_length_s=0.05, delay=delay), cpu_device)  # 5-step episodes
+    seen = {tuple(env.delays._steps.tolist())}
+    for _ in range(12):
+        env.step(torch.zeros(16, 8))
+        seen.add(tuple(env.delays._steps.tolist()))
+    assert len(seen) >= 3  # new draws as episodes end
+    assert all(0 <= s <= 5 for steps in seen for s in steps)

@@ -78,6 +78,7 @@ def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.
         (["--device", "tpu"], "unknown device"),
         (["--task", "a1_descending", "--spinal_checkpoint", "/nonexistent/a1_spinal.pt"], "does not exist"),
         (["--spinal_checkpoint", "x.pt"], "applies to hierarchical tasks"),
+        (["--randomize_delay_ms", "25"], "positive multiple of 10 ms (got 25)"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path: Path, args: list[str], message: str) -> None:

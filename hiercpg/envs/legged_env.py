@@ -200,6 +200,8 @@ class LeggedEnv(VecEnv):
         """Finish the resets of the envs done (after MuJoCo Warp's), then the next observation."""
         dones = self._step_out.dones
         self._reset_state(dones)
+        if self.cfg.delay.max_steps:  # delay randomisation: each episode its own delay
+            self.delays.resample(dones, self.cfg.delay.max_steps)
         self.state = self._refresh_state()
         self._resample_commands_due()
         self.last_base_pos_w[:] = self.state.base_pos_w
@@ -207,8 +209,7 @@ class LeggedEnv(VecEnv):
         return self.state
 
     # ---------------------------------------------------------------------------------- step pieces
-    def _apply_actions(self, actions: torch.Tensor) -> None:
-        """The policy's raw output (N, 8) -> mu, nu of the CPG."""
+    def _apply_actions(self, actions: torch.Tensor) -> None:  # the policy's raw output (N, 8) -> mu, nu
         self._apply_spinal(actions)
 
     def _apply_spinal(self, raw: torch.Tensor) -> None:
@@ -271,17 +272,17 @@ class LeggedEnv(VecEnv):
         return TensorDict({"policy": policy, "critic": clean}, batch_size=[self.num_envs], device=self.device)
 
     def _setup_delay(self) -> None:
-        """cfg.delay for every env (no delay while training); experiments change it with set_delays()."""
-        delay = self.cfg.delay
-        n = self.num_envs
+        """cfg.delay for every env (none by default; with max_steps a fresh draw every episode); experiments
+        change it with set_delays()."""
+        delay, n = self.cfg.delay, self.num_envs
         self.delays = ObservationDelays(n, self.num_obs, self.device)
-        columns = self.delay_columns(delay.groups) if delay.steps else torch.zeros(self.num_obs, dtype=torch.bool)
-        self.set_delays(
-            torch.full((n,), delay.steps, device=self.device),
-            columns.expand(n, -1),
-            torch.full((n,), delay.policy in ("spinal", "both"), device=self.device),
-            torch.full((n,), delay.policy in ("descending", "both"), device=self.device),
-        )
+        used = delay.steps or delay.max_steps
+        columns = self.delay_columns(delay.groups) if used else torch.zeros(self.num_obs, dtype=torch.bool)
+        whose = [torch.full((n,), delay.policy in (p, "both"), device=self.device) for p in ("spinal", "descending")]
+        steps = torch.full((n,), 0 if delay.max_steps else delay.steps, device=self.device)
+        self.delays.set(steps, columns.expand(n, -1), *whose, capacity=delay.max_steps)
+        if delay.max_steps:
+            self.delays.resample(torch.ones(n, dtype=torch.bool, device=self.device), delay.max_steps)
 
     def delay_columns(self, groups: tuple[str, ...]) -> torch.Tensor:
         """(num_obs,) bool: the observation columns of the given sensor groups ("all" = every sensor)."""
