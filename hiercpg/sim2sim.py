@@ -31,10 +31,11 @@ from hiercpg.cpg import JOINT_NAMES, LEG_NAMES
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.state import make_robot_state
 from hiercpg.math import quat_from_euler
+from hiercpg.perturb import PRESETS, Perturbation
 from hiercpg.rl.checkpoints import CheckpointError, load_tensors
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import make_actor
-from hiercpg.sim.actuation import CentralPatternGenerator
+from hiercpg.sim.actuation import CentralPatternGenerator, PdGains
 from hiercpg.tasks.a1_descending import DESCENDING_TERMS
 
 KNOWN_TERMS = {term.name: term for term in DESCENDING_TERMS}
@@ -65,7 +66,7 @@ def load_controller(folder: Path) -> tuple[CpgController, ControllerSpec]:
 class MujocoA1:
     """An A1 MJCF in CPU MuJoCo, read and driven in hiercpg's joint order (FR, FL, RR, RL)."""
 
-    def __init__(self, xml: Path, physics_dt: float) -> None:
+    def __init__(self, xml: Path, physics_dt: float, perturbation: Perturbation | None = None) -> None:
         if not Path(xml).is_file():
             raise ValueError(f"model '{xml}' does not exist")
         try:
@@ -92,6 +93,8 @@ class MujocoA1:
         self.joint_qpos = np.array([m.jnt_qposadr[j] for j in joints])
         self.joint_dof = np.array([m.jnt_dofadr[j] for j in joints])
         self.feet = [self._foot_geom(f"{leg}_calf") for leg in LEG_NAMES]
+        if perturbation is not None:
+            perturbation.apply(self.model, self.joint_dof)
 
     @staticmethod
     def _compile_with_floor(spec: mujoco.MjSpec) -> mujoco.MjModel:
@@ -160,10 +163,13 @@ def run_speed(
     warmup: float,
     trials: int,
     recorder=None,
+    pd: PdGains | None = None,
 ) -> dict:
-    """Run `trials` episodes at one commanded speed; same figures as hiercpg.eval."""
+    """Run `trials` episodes at one commanded speed; same figures as hiercpg.eval (pd: other gains than the
+    spec's, for perturbed robots)."""
     dt = spec.policy_dt
-    cpg = CentralPatternGenerator(1, spec.cpg, spec.pd, spec.physics_dt, spec.decimation, "cpu", spec.leg_geometry)
+    gains = pd or spec.pd
+    cpg = CentralPatternGenerator(1, spec.cpg, gains, spec.physics_dt, spec.decimation, "cpu", spec.leg_geometry)
     terms = _terms(spec)
     default_joint_pos = torch.tensor(spec.default_joint_pos)
     num_spinal = controller.spinal_map.size  # commands and actions: the spinal block, then the offsets
@@ -250,6 +256,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--trials", type=positive_int, default=1, help="episodes per speed")
     parser.add_argument("--json", action="store_true", help="one JSON object per row")
     parser.add_argument("--video", type=Path, help="write an mp4 of the first speed")
+    parser.add_argument(
+        "--perturb",
+        nargs="+",
+        choices=list(PRESETS),
+        default=["nominal"],
+        help="robot presets to run (hiercpg.perturb: masses, friction, damping/armature, PD gains)",
+    )
     args = parser.parse_args(argv)
     if not 0 <= args.warmup < args.duration:
         fail(f"--warmup ({args.warmup}) must be in [0, --duration ({args.duration}))")
@@ -257,28 +270,31 @@ def main(argv: list[str] | None = None) -> list[dict]:
         fail(f"model '{args.model}' does not exist")
     try:
         controller, spec = load_controller(args.policy)
-        robot = MujocoA1(args.model, spec.physics_dt)
+        robots = {name: MujocoA1(args.model, spec.physics_dt, PRESETS[name]) for name in args.perturb}
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
     rows = []
-    for index, vx in enumerate(args.vx):
-        recorder = None
-        if args.video is not None and index == 0:
-            from hiercpg.video import MjDataRecorder
+    for name, robot in robots.items():
+        for index, vx in enumerate(args.vx):
+            recorder = None
+            if args.video is not None and index == 0 and not rows:
+                from hiercpg.video import MjDataRecorder
 
-            policy_hz = 1.0 / spec.policy_dt
-            recorder = MjDataRecorder(args.video, robot.model, fps=50, every=round(policy_hz / 50))
-        row = run_speed(controller, spec, robot, vx, args.duration, args.warmup, args.trials, recorder)
-        if recorder is not None:
-            recorder.close()
-        rows.append(row)
-        print(
-            json.dumps(row)
-            if args.json
-            else f"vx={vx:.2f} m/s  mean_vx={row['mean_vx']:.3f}  |v-v_cmd|={row['abs_err']:.3f}  "
-            f"falls={row['falls']}/{row['num_envs']}",
-            flush=True,
-        )
+                policy_hz = 1.0 / spec.policy_dt
+                recorder = MjDataRecorder(args.video, robot.model, fps=50, every=round(policy_hz / 50))
+            gains = PRESETS[name].gains(spec.pd)
+            row = run_speed(controller, spec, robot, vx, args.duration, args.warmup, args.trials, recorder, gains)
+            if recorder is not None:
+                recorder.close()
+            row = {"perturb": name, **row} if args.perturb != ["nominal"] else row
+            rows.append(row)
+            print(
+                json.dumps(row)
+                if args.json
+                else f"{name:9s} vx={vx:.2f} m/s  mean_vx={row['mean_vx']:.3f}  |v-v_cmd|={row['abs_err']:.3f}  "
+                f"falls={row['falls']}/{row['num_envs']}",
+                flush=True,
+            )
     return rows
 
 

@@ -96,3 +96,13 @@ def test_a_crafted_weights_file_runs_no_code(committed_export: Path, tmp_path: P
     result = run_sim2sim("--policy", str(folder), "--duration", "3")
     assert result.returncode == 2 and "refusing to load" in result.stderr
     assert not marker.exists()
+
+
+def test_perturbed_presets_run_side_by_side(committed_export: Path) -> None:
+    args = ("--policy", str(committed_export), "--duration", "1.5", "--warmup", "0.5", "--vx", "1.0", "--json")
+    result = run_sim2sim(*args, "--perturb", "nominal", "slippery")
+    assert result.returncode == 0, result.stderr[-2000:]
+    rows = [json.loads(line) for line in result.stdout.strip().splitlines()]
+    assert [row["perturb"] for row in rows] == ["nominal", "slippery"]
+    unknown = run_sim2sim(*args, "--perturb", "icy")
+    assert unknown.returncode == 2 and "invalid choice: 'icy'" in unknown.stderr
