@@ -93,4 +93,9 @@ def read_json(path: Path, what: str) -> object:
 
 def print_row(row: dict, as_json: bool, text: str) -> None:
     """One result row: as a JSON object (--json) or as the given human-readable line."""
-    print(json.dumps(row) if as_json else text, flush=True)
+    print(json_line(row) if as_json else text, flush=True)
+
+
+def json_line(row: dict) -> str:
+    """A row as strict JSON: a figure that could not be measured (NaN, e.g. every robot fell) is null."""
+    return json.dumps({k: None if isinstance(v, float) and v != v else v for k, v in row.items()}, allow_nan=False)

@@ -14,7 +14,6 @@ Printed per speed as in hiercpg.eval: vx, mean_vx, abs_err, falls, num_envs (= t
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -25,7 +24,7 @@ import warp as wp
 from tensordict import TensorDict
 
 from hiercpg import A1_XML
-from hiercpg.cli import ArgumentParser, UsageError, fail, first_line, positive_int
+from hiercpg.cli import ArgumentParser, UsageError, fail, first_line, positive_int, print_row
 from hiercpg.controller import ControllerSpec, CpgController, read_metadata
 from hiercpg.cpg import JOINT_NAMES, LEG_NAMES
 from hiercpg.envs.observations import ObservationLayout
@@ -288,12 +287,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 recorder.close()
             row = {"perturb": name, **row} if args.perturb != ["nominal"] else row
             rows.append(row)
-            print(
-                json.dumps(row)
-                if args.json
-                else f"{name:9s} vx={vx:.2f} m/s  mean_vx={row['mean_vx']:.3f}  |v-v_cmd|={row['abs_err']:.3f}  "
+            print_row(
+                row,
+                args.json,
+                f"{name:9s} vx={vx:.2f} m/s  mean_vx={row['mean_vx']:.3f}  |v-v_cmd|={row['abs_err']:.3f}  "
                 f"falls={row['falls']}/{row['num_envs']}",
-                flush=True,
             )
     return rows
 

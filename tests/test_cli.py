@@ -23,3 +23,12 @@ def test_a_bad_flag_is_one_error_line_with_exit_code_2(capsys) -> None:
         parser.parse_args(["--num_envs", "many"])
     err = capsys.readouterr().err
     assert exit_info.value.code == 2 and err.startswith("error: x: ") and err.count("\n") == 1
+
+
+def test_json_rows_are_strict_json_with_null_for_what_was_not_measured() -> None:
+    import json
+
+    from hiercpg.cli import json_line
+
+    line = json_line({"vx": 1.5, "mean_vx": float("nan"), "falls": 2})
+    assert json.loads(line) == {"vx": 1.5, "mean_vx": None, "falls": 2} and "NaN" not in line
