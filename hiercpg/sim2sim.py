@@ -265,8 +265,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = parser.parse_args(argv)
     if not 0 <= args.warmup < args.duration:
         fail(f"--warmup ({args.warmup}) must be in [0, --duration ({args.duration}))")
-    if not args.model.is_file():
-        fail(f"model '{args.model}' does not exist")
     try:
         controller, spec = load_controller(args.policy)
         robots = {name: MujocoA1(args.model, spec.physics_dt, PRESETS[name]) for name in args.perturb}

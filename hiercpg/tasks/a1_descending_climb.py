@@ -1,5 +1,6 @@
 """Phase 2, the climbing recipe (issue "Phase 2 that climbs"): a1_descending with the changes that the
-evidence in docs/results.md supports, kept as its own task until a policy trained with it is committed.
+evidence in docs/results.md supports, kept as its own task so that a1_descending and its committed policy
+still reproduce (this recipe's policy is resources/policies/a1_descending_climb.pt).
 
 What differs from a1_descending, and why:
 - offsets x_off in +-0.12 m and z_off in -0.08 .. +0.20 m, action 0 = no offset, action scale 0.5: with
