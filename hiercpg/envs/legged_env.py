@@ -39,8 +39,8 @@ class StepOutputs(NamedTuple):
     log_names: tuple[str, ...]
     log_values: torch.Tensor
     """(len(log_names),) episode, curriculum and simulation statistics of this step."""
-    host_scalars: torch.Tensor
-    """(2,): episodes finished, OR of the overflow bits; the one tensor the step reads back."""
+    episodes_ended: torch.Tensor
+    """() how many episodes ended this step: the weight of the step's Episode_* means."""
 
 
 class LeggedEnv(VecEnv):
@@ -89,7 +89,9 @@ class LeggedEnv(VecEnv):
         commands = cfg.commands
         ranges = torch.tensor([commands.vx_range, commands.vy_range, commands.yaw_rate_range], device=device)
         self._command_low, self._command_span = ranges[:, 0], ranges[:, 1] - ranges[:, 0]
-        self._last_overflow_bits, self._last_overflow_step = 0, -(10**9)
+        self._overflow_seen = torch.zeros((), dtype=torch.int32, device=device)
+        """OR of the MJWarp buffer-overflow bits since the last poll_overflow()."""
+        self._overflow_poll_steps = max(1, round(1.0 / self.dt))
         self.total_steps = 0
         self.recorder = None
         """Optional hiercpg.video.EnvRecorder, called after every step."""
@@ -104,9 +106,10 @@ class LeggedEnv(VecEnv):
             lambda: self.cpg.substep(self.sim.data.qpos, self.sim.data.qvel, self.sim.data.ctrl), cfg.decimation
         )
         capture = self.sim.wp_device.is_cuda and cfg.sim.capture_env_step
-        self._pre_physics_graph = TorchGraph(self._pre_physics, capture)
-        self._post_physics_graph = TorchGraph(self._post_physics, capture)
-        self._post_reset_graph = TorchGraph(self._post_reset, capture)
+        fused = cfg.sim.compiles_on(device)
+        self._pre_physics_graph = TorchGraph(self._pre_physics, capture, fused)
+        self._post_physics_graph = TorchGraph(self._post_physics, capture, fused)
+        self._post_reset_graph = TorchGraph(self._post_reset, capture, fused)
         self._actions = torch.zeros(n, self.num_actions, device=device)
         self._reset_masked(torch.ones(n, dtype=torch.bool, device=device), update_curriculum=False)
         self.state = self._refresh_state()
@@ -137,10 +140,11 @@ class LeggedEnv(VecEnv):
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         """Advance one policy step (decimation physics steps).
 
-        Everything up to the episode log is issued without a host sync, so the CPU queues the
-        post-physics work while the GPU still runs the captured physics graph. The torch work before
-        and after the physics runs as three blocks, each replayed as one CUDA graph when
-        cfg.sim.capture_env_step is on; the physics and the resets are MuJoCo Warp's own graphs.
+        The step never waits for the GPU: the CPU queues the next step while the GPU still runs this
+        one. The torch work before and after the physics runs as three blocks, each replayed as one CUDA
+        graph when cfg.sim.capture_env_step is on (and compiled with cfg.sim.compile_env_step); the
+        physics and the resets are MuJoCo Warp's own graphs. extras["log"] holds device tensors: the
+        Episode_* entries are means over the extras["episodes_ended"] episodes that ended this step.
         """
         self._actions.copy_(actions)
         self._pre_physics_graph()
@@ -150,14 +154,12 @@ class LeggedEnv(VecEnv):
         self.sim.reset(out.dones)
         self.state = self._post_reset_graph()
         self.total_steps += 1
+        if self.total_steps % self._overflow_poll_steps == 0:
+            self.poll_overflow()
 
-        # The step's only host sync, after all work is queued: episodes that ended, overflow bits seen.
-        count, overflow_bits = out.host_scalars.long().tolist()
         values = out.log_values.clone()  # graph outputs are rewritten next step; the runner keeps these
-        log = {name: values[i] for i, name in enumerate(out.log_names) if count > 0 or not name.startswith("Episode")}
-        if overflow_bits:
-            self._warn_overflow(overflow_bits)
-        self.extras = {"time_outs": out.time_outs.clone(), "log": log}
+        log = dict(zip(out.log_names, values.unbind(), strict=True))
+        self.extras = {"time_outs": out.time_outs.clone(), "log": log, "episodes_ended": out.episodes_ended.clone()}
         if self.recorder is not None:
             self.recorder.after_step(self)
         return self._obs.clone(), out.rewards.clone(), out.dones.clone(), self.extras
@@ -173,7 +175,7 @@ class LeggedEnv(VecEnv):
         self.episode_length_buf += 1
         self.state = self._refresh_state()
         nonfinite, overflow = self.sim.invalid_worlds()
-        overflow_bits = self.sim.overflow_bits()  # before the resets clear them
+        self._overflow_seen.bitwise_or_(self.sim.overflow_bits())  # before the resets clear them
         invalid = nonfinite | overflow
         terminated = self._check_terminations() | invalid
         time_outs = self.episode_length_buf >= self.max_episode_length
@@ -193,7 +195,7 @@ class LeggedEnv(VecEnv):
             time_outs,
             tuple(log),
             torch.stack(list(log.values())),
-            torch.stack([finished_count, overflow_bits]),
+            finished_count,
         )
 
     def _post_reset(self) -> RobotState:
@@ -247,11 +249,15 @@ class LeggedEnv(VecEnv):
         points = base.unsqueeze(1) + yaw_rotate(yaw, self._scan_points_b.expand(self.num_envs, -1, -1))
         return self.terrain.heights(points)
 
-    def _warn_overflow(self, bits: int) -> None:
-        """Report MJWarp buffer overflows with the sizes to raise (at most once per second of env time)."""
-        if bits != self._last_overflow_bits or self.total_steps - self._last_overflow_step >= round(1.0 / self.dt):
+    def poll_overflow(self) -> None:
+        """Warn about the MJWarp buffer overflows seen since the last poll, naming the sizes to raise.
+
+        One host sync: the step polls once per second of env time, the training runner once per iteration.
+        """
+        bits = int(self._overflow_seen.item())
+        self._overflow_seen.zero_()
+        if bits:
             print(f"hiercpg: warning: {self.sim.describe_overflow(bits)}; the affected worlds were reset", flush=True)
-            self._last_overflow_bits, self._last_overflow_step = bits, self.total_steps
 
     def _check_terminations(self) -> torch.Tensor:
         return self.cfg.terminations.fallen(self.state, self.terrain.heights(self.state.base_pos_w[:, :2]))

@@ -53,6 +53,11 @@ class TrainCfg:
     """num_envs used on a machine without a GPU unless --num_envs is given."""
     cpu_max_iterations: int = 30
     """max_iterations used on a machine without a GPU unless --max_iterations is given."""
+    check_for_nan: bool = False
+    """rsl_rl's NaN check of every step's outputs (a host sync per step); off because the env already resets
+    worlds whose physics went non-finite and zeroes their reward (tests/test_env.py)."""
+    tf32: bool = True
+    """TensorFloat-32 matmuls for the MLPs on CUDA (rsl_rl leaves PyTorch's full-precision default)."""
 
     def to_rsl_rl(self) -> dict:
         """The train_cfg dict that rsl_rl's OnPolicyRunner expects (a fresh dict each call)."""
@@ -75,6 +80,8 @@ class TrainCfg:
             "save_interval": self.save_interval,
             "run_name": self.experiment_name,
             "logger": self.logger,
+            "check_for_nan": self.check_for_nan,
+            "tf32": self.tf32,
             "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
             "algorithm": {"class_name": "PPO", **asdict(self.algorithm)},
             "actor": actor,

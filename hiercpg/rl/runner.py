@@ -1,4 +1,4 @@
-"""rsl_rl's OnPolicyRunner with safe checkpoints and hiercpg run folders."""
+"""rsl_rl's OnPolicyRunner with safe checkpoints, hiercpg run folders and a logger that does not stall the GPU."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ import torch
 from rsl_rl.runners import OnPolicyRunner
 
 from hiercpg.rl.checkpoints import check_compatible, check_contract, load_safe, save_atomic
+from hiercpg.rl.logger import DeviceLogger
 
 if TYPE_CHECKING:  # hiercpg.rl needs no env module at run time (envs import rl, not the other way round)
     from hiercpg.envs.legged_env import LeggedEnv
@@ -32,7 +33,20 @@ class Runner(OnPolicyRunner):
         launch_time: float | None = None,
     ) -> None:
         self.task = task
+        if train_cfg.get("tf32") and device.startswith("cuda"):
+            torch.set_float32_matmul_precision("high")  # TF32 for the MLPs' matmuls (process-wide)
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        self.logger = DeviceLogger(
+            log_dir=log_dir,
+            cfg=self.cfg,
+            env_cfg=env.cfg,
+            num_envs=env.num_envs,
+            is_distributed=self.is_distributed,
+            gpu_world_size=self.gpu_world_size,
+            gpu_global_rank=self.gpu_global_rank,
+            device=self.device,
+        )
+        self.logger.before_log = env.poll_overflow
         self._keep_std_in_range()
         if launch_time is not None:
             self._report_first_iteration(launch_time)

@@ -33,6 +33,9 @@ BUFFER_OVERFLOW_BITS = 511
 and LS_ITERATIONS bits only say that the solver used its whole iteration budget."""
 
 
+COMPILE_CHOICES = ("off", "cuda", "always")
+
+
 @dataclass(frozen=True)
 class SimulationCfg:
     """MuJoCo Warp buffer sizes and graph use."""
@@ -46,6 +49,17 @@ class SimulationCfg:
     capture_env_step: bool = True
     """Also replay the env's torch work around the physics as CUDA graphs (hiercpg.sim.TorchGraph; CUDA only;
     tests/test_torch_graph.py compares it with the eager step on the GPU)."""
+    compile_env_step: str = "off"
+    """torch.compile (inductor) the env's torch blocks, fusing their hundreds of small ops: "off", "cuda" (on
+    CUDA devices only) or "always" (warp's CPU device too; tests/test_compiled_step.py checks it there)."""
+
+    def __post_init__(self) -> None:
+        if self.compile_env_step not in COMPILE_CHOICES:
+            raise ValueError(f"compile_env_step must be one of {COMPILE_CHOICES} (got '{self.compile_env_step}')")
+
+    def compiles_on(self, device: str) -> bool:
+        """Whether the env's torch blocks are compiled on this torch device."""
+        return self.compile_env_step == "always" or (self.compile_env_step == "cuda" and device.startswith("cuda"))
 
 
 class Simulation:
@@ -167,9 +181,9 @@ class Simulation:
         return ~finite, (self._overflow & BUFFER_OVERFLOW_BITS) != 0
 
     def overflow_bits(self) -> torch.Tensor:
-        """OR of the buffer-overflow bits over all worlds, as a float scalar tensor (no host sync)."""
+        """OR of the buffer-overflow bits over all worlds, as an int32 scalar tensor (no host sync)."""
         bits = (self._overflow.unsqueeze(1) & self._overflow_masks & BUFFER_OVERFLOW_BITS).ne(0).any(dim=0)
-        return (bits.float() * self._overflow_masks.float()).sum()
+        return (bits.to(torch.int32) * self._overflow_masks).sum().to(torch.int32)
 
     def describe_overflow(self, bits: int) -> str:
         """Human-readable overflow bits with the buffer sizes to raise."""

@@ -3,7 +3,8 @@
 The env's work around the physics graph is a few hundred tiny torch ops per policy step; issuing them
 one by one costs more CPU time than the GPU needs to run them. A `TorchGraph` runs its function eagerly
 on the first call (that call is the warm-up and does the real work), captures it on the second and
-replays it from then on.
+replays it from then on. With `compile=True` the function is first handed to torch.compile (inductor),
+which fuses the small ops into a few generated kernels; the graph then replays those.
 
 What the function may do: torch ops (and plain warp launches) on the current stream, no host sync, no
 warp graph launch. What it reads must live in tensors that are updated in place; the tensors it returns
@@ -22,9 +23,9 @@ import torch
 class TorchGraph:
     """`fn()` run eagerly once, then captured into a CUDA graph and replayed (eager throughout on a CPU)."""
 
-    def __init__(self, fn: Callable[[], Any], enabled: bool) -> None:
-        self.fn = fn
+    def __init__(self, fn: Callable[[], Any], enabled: bool, compile: bool = False) -> None:
         self.name = getattr(fn, "__name__", "a step block")
+        self.fn = torch.compile(fn, dynamic=False) if compile else fn
         self.enabled = enabled
         self._warm = False
         self._graph: torch.cuda.CUDAGraph | None = None
