@@ -1,15 +1,21 @@
 """Throughput benchmark: raw MuJoCo Warp vs our env vs end-to-end PPO, in one process on one device.
 
-    python -m hiercpg.bench [--task a1_spinal] [--num_envs 4096 16384] [--device cuda] [--json] [--cold_start]
+    python -m hiercpg.bench [--task a1_spinal] [--num_envs 4096 16384] [--variants eager captured compiled]
+                            [--device cuda] [--json] [--cold_start]
 
 Rows, for each num_envs (same compiled robot model, same device):
-  raw    mujoco_warp.step of the robot on flat ground (the task's robot and physics dt) with the motors
-         replaced by position servos holding the nominal stance (Kp, Kd of the task): the engine's own
-         cost for this robot, standing. For a1_descending the env row then runs on the curriculum terrain.
-  env    our env.step with random actions (CPG + IK + PD kernel, observations, rewards, resets)
-  train  rsl_rl PPO iterations (rollout + update), counted in policy steps
-  cold   (with --cold_start) seconds from launching train.py to its first finished iteration with an
-         empty warp kernel cache
+  raw_flat     mujoco_warp.step of the robot on flat ground (the task's robot and physics dt) with the
+               motors replaced by position servos holding the nominal stance (Kp, Kd of the task): the
+               engine's own cost for this robot, standing. Every ratio_to_raw divides by this row.
+  raw_terrain  the same on the task's terrain (curriculum tasks only): what the terrain costs the engine.
+  physics      the env's own physics graph alone (CPG + IK + PD kernel + mujoco_warp.step, decimation x).
+  env          our env.step with random actions (CPG + IK + PD kernel, observations, rewards, resets),
+               once per variant: eager torch, "captured" (the torch blocks replayed as CUDA graphs),
+               "compiled" (torch.compile'd blocks, then captured).
+  train        rsl_rl PPO iterations (rollout + update), counted in policy steps, with the collection and
+               learning seconds per iteration.
+  cold         (with --cold_start) seconds from launching train.py to its first finished iteration with an
+               empty warp kernel cache
 Physics steps/s = policy steps/s x decimation.
 """
 
@@ -31,6 +37,9 @@ import torch
 from hiercpg import ROOT_DIR
 from hiercpg.cli import ArgumentParser, fail, positive_int
 
+VARIANTS = {"eager": (False, False), "captured": (True, False), "compiled": (True, True)}
+"""Env step variants: (replay the torch blocks as CUDA graphs, torch.compile them first)."""
+
 
 def _sync(device: str) -> None:
     if device.startswith("cuda"):
@@ -50,31 +59,46 @@ def _servo_model(mj_model: mujoco.MjModel, kp: float, kd: float, torque_limit: f
     return model
 
 
-def bench_raw(env, steps: int) -> dict:
-    """Replay graphs of `decimation` raw mujoco_warp steps on the servo copy of env's model."""
+def bench_raw(env, steps: int, on_terrain: bool = False) -> dict:
+    """Replay graphs of `decimation` raw mujoco_warp steps on the servo copy of env's model (flat ground, or
+    the env's own terrain)."""
     from hiercpg.envs.robot import build_model
     from hiercpg.sim import Simulation
     from hiercpg.terrain import FlatTerrainCfg
 
     cfg = env.cfg
-    flat = build_model(cfg, FlatTerrainCfg().make(env.num_envs, env.device))
-    model = _servo_model(flat, cfg.pd.kp, cfg.pd.kd, cfg.pd.torque_limit)
+    terrain = env.terrain if on_terrain else FlatTerrainCfg().make(env.num_envs, env.device)
+    model = _servo_model(build_model(cfg, terrain), cfg.pd.kp, cfg.pd.kd, cfg.pd.torque_limit)
     sim = Simulation(model, env.num_envs, env.device, cfg.sim)
-    sim.qpos[:, 2] = cfg.init_state.base_height
-    sim.qpos[:, 7:] = env.default_joint_pos
+    if on_terrain:  # the robots where the env put them, on the boxes of their courses (they stand still)
+        env.terrain.place_boxes(env.sim.qpos[:, 0:3])
+        sim.qpos[:] = env.sim.qpos
+        sim.geom_xpos[:] = env.sim.geom_xpos
+    else:
+        sim.qpos[:, 2] = cfg.init_state.base_height
+        sim.qpos[:, 7:] = env.default_joint_pos
     sim.ctrl[:] = env.default_joint_pos
     sim.set_substeps(lambda: None, cfg.decimation)
+    seconds = _time_steps(sim.step, steps, env.device)
+    name = "raw_terrain" if on_terrain else "raw_flat"
+    return _row(name, env, steps * env.num_envs / seconds, contacts=sim.contacts_per_world(), graph=sim.uses_graph)
+
+
+def bench_physics(env, steps: int) -> dict:
+    """The env's physics graph alone (no torch work around it), from the env's current state."""
+    seconds = _time_steps(env.sim.step, steps, env.device)
+    return _row("physics", env, steps * env.num_envs / seconds, graph=env.sim.uses_graph)
+
+
+def _time_steps(step, steps: int, device: str) -> float:
     for _ in range(20):
-        sim.step()
-    _sync(env.device)
+        step()
+    _sync(device)
     start = time.perf_counter()
     for _ in range(steps):
-        sim.step()
-    _sync(env.device)
-    seconds = time.perf_counter() - start
-    return _row(
-        "raw_flat", env, steps * env.num_envs / seconds, contacts=sim.contacts_per_world(), graph=sim.uses_graph
-    )
+        step()
+    _sync(device)
+    return time.perf_counter() - start
 
 
 def bench_env(env, steps: int) -> dict:
@@ -94,18 +118,29 @@ def bench_env(env, steps: int) -> dict:
 
 
 def bench_train(env, train_cfg, task: str, iterations: int) -> dict:
-    """PPO iterations (rollout + update) without logging."""
+    """PPO iterations (rollout + update) without logging; rsl_rl's own collection/learning split."""
     from hiercpg.rl.runner import Runner
 
     runner = Runner(env, train_cfg.to_rsl_rl(), task, log_dir=None, device=env.device)
+    split = []
+    log = runner.logger.log
+
+    def keep_times(**kwargs: object) -> None:
+        split.append((kwargs["collect_time"], kwargs["learn_time"]))
+        log(**kwargs)
+
+    runner.logger.log = keep_times
     runner.learn(1)  # warm-up: allocations and first launches
     _sync(env.device)
+    split.clear()
     start = time.perf_counter()
     runner.learn(iterations)
     _sync(env.device)
     seconds = time.perf_counter() - start
     steps = iterations * train_cfg.num_steps_per_env * env.num_envs
-    return _row("train", env, steps / seconds)
+    collect = sum(c for c, _ in split) / len(split)
+    learn = sum(lt for _, lt in split) / len(split)
+    return _row("train", env, steps / seconds, collect_s=round(collect, 4), learn_s=round(learn, 4))
 
 
 def bench_cold_start(task: str, num_envs: int, device: str) -> dict:
@@ -156,14 +191,15 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--json", action="store_true", help="one JSON object per row")
     parser.add_argument("--spinal_checkpoint", help="a1_descending: the frozen spinal actor")
     parser.add_argument(
-        "--capture_env_step",
-        choices=["off", "on", "both"],
-        default="both",
-        help="replay the env's torch work as CUDA graphs (SimulationCfg.capture_env_step); both = one row each",
+        "--variants",
+        nargs="+",
+        choices=list(VARIANTS),
+        help="env step variants (one env and train row each); default: all three on a GPU, eager on a CPU",
     )
     args = parser.parse_args(argv)
     from hiercpg.registry import get_task
     from hiercpg.sim import resolve_device
+    from hiercpg.terrain.flat import FlatTerrain
 
     try:
         task = get_task(args.task)
@@ -174,31 +210,38 @@ def main(argv: list[str] | None = None) -> list[dict]:
     sizes = args.num_envs or ([4096, 16384] if on_gpu else [16])
     steps = args.steps or (200 if on_gpu else 20)
     card = torch.cuda.get_device_name(device) if on_gpu else "cpu"
-    captures = {"off": [False], "on": [True], "both": [False, True]}[args.capture_env_step] if on_gpu else [False]
+    variants = args.variants or (list(VARIANTS) if on_gpu else ["eager"])
     rows = []
+
+    def emit(row: dict) -> dict:
+        rows.append({"task": task.name, "device": card, **row})
+        _emit(rows[-1], args.json)
+        return row
+
     for num_envs in sizes:
         raw = None
-        for capture in captures:
-            env_cfg = dataclasses.replace(task.make_env_cfg(), num_envs=num_envs)
-            env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, capture_env_step=capture))
+        for variant in variants:
+            capture, compile_blocks = VARIANTS[variant]
+            compile_mode = "always" if compile_blocks else "off"
+            sim = dataclasses.replace(task.make_env_cfg().sim, capture_env_step=capture, compile_env_step=compile_mode)
+            env_cfg = dataclasses.replace(task.make_env_cfg(), num_envs=num_envs, sim=sim)
             if args.spinal_checkpoint:
                 env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
             env = task.env_class(env_cfg, device)
-            if raw is None:  # the same engine baseline for both env variants
-                raw = bench_raw(env, steps)
-                rows.append({"task": task.name, "device": card, **raw})
-                _emit(rows[-1], args.json)
+            if raw is None:  # the same engine baselines for every env variant
+                raw = emit(bench_raw(env, steps))
+                if not isinstance(env.terrain, FlatTerrain):
+                    emit(bench_raw(env, steps, on_terrain=True))
+                emit(bench_physics(env, steps))
             env_row = bench_env(env, steps)
             env_row["ratio_to_raw"] = round(env_row["policy_steps_per_s"] / raw["policy_steps_per_s"], 3)
             train_row = bench_train(env, task.make_train_cfg(), task.name, args.train_iterations)
             for row in (env_row, train_row):
-                rows.append({"task": task.name, "device": card, **row, "captured_env_step": capture})
-                _emit(rows[-1], args.json)
+                emit({**row, "variant": variant})
             del env
             gc.collect()  # the env's graphs and warp arrays, before the next env takes the memory
     if args.cold_start:
-        rows.append({"task": task.name, "device": card, **bench_cold_start(task.name, sizes[0], device)})
-        _emit(rows[-1], args.json)
+        emit(bench_cold_start(task.name, sizes[0], device))
     return rows
 
 
