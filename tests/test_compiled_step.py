@@ -1,0 +1,104 @@
+"""The compiled env step (SimulationCfg.compile_env_step) against the plain term functions it fuses.
+
+torch.compile runs on warp's CPU device here too (inductor's C++ backend), so CI checks the fused path
+that the GPU uses; the term functions stay the reference.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import torch
+import torch._inductor.config as inductor_config
+
+from hiercpg.envs.observations import ObservationLayout
+from hiercpg.envs.rewards import RewardParams, RewardTable
+from hiercpg.envs.state import RobotState
+from hiercpg.sim import SimulationCfg
+from hiercpg.tasks.a1_descending import DESCENDING_TERMS
+from hiercpg.tasks.a1_descending_climb import CLIMB_REWARDS
+from tests.conftest import small_cfg
+
+
+def _random_state(n: int, generator: torch.Generator) -> RobotState:
+    def rand(*shape: int) -> torch.Tensor:
+        return torch.randn(*shape, generator=generator)
+
+    quat = torch.nn.functional.normalize(rand(n, 4), dim=1)
+    return RobotState(
+        base_pos_w=rand(n, 3),
+        base_quat_w=quat,
+        base_lin_vel_b=rand(n, 3),
+        base_ang_vel_b=rand(n, 3),
+        projected_gravity_b=torch.nn.functional.normalize(rand(n, 3), dim=1),
+        base_euler=rand(n, 3),
+        base_displacement_b=0.01 * rand(n, 3),
+        joint_pos=rand(n, 12),
+        joint_vel=rand(n, 12),
+        default_joint_pos=rand(12),
+        foot_forces_w=50.0 * rand(n, 4, 3),
+        foot_contact=rand(n, 4) > 0,
+        trunk_contact=rand(n) > 0,
+        power=rand(n).abs() * 100.0,
+        commands=rand(n, 3),
+        cpg_r=rand(n, 4),
+        cpg_r_dot=rand(n, 4),
+        cpg_theta=rand(n, 4),
+        cpg_theta_dot=rand(n, 4),
+        spinal_action=rand(n, 8).clamp(-1, 1),
+        descending_action=rand(n, 8).clamp(-1, 1),
+        height_map=0.3 * rand(n, 187),
+        dt=0.01,
+    )
+
+
+def test_compiled_observation_and_reward_terms_match_the_functions_on_random_states() -> None:
+    generator = torch.Generator().manual_seed(0)
+    states = [_random_state(64, generator) for _ in range(3)]
+    layout = ObservationLayout(DESCENDING_TERMS, states[0])
+    tables = [RewardTable(CLIMB_REWARDS, RewardParams(), False, 0.01, 64, "cpu") for _ in range(2)]
+    compiled_obs, compiled_rewards = torch.compile(layout.compute), torch.compile(tables[1].compute)
+    for state in states:  # the same compiled code on new values (no recompiling per state)
+        assert torch.allclose(compiled_obs(state), layout.compute(state), atol=1e-5, rtol=1e-5)
+        assert torch.allclose(compiled_rewards(state), tables[0].compute(state), atol=1e-5, rtol=1e-5)
+    for name, sums in tables[0].episode_sums.items():  # the in-place episode sums too
+        assert torch.allclose(tables[1].episode_sums[name], sums, atol=1e-5), name
+
+
+@pytest.fixture
+def same_random_numbers(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Compiled code draws from torch's generator as eager code does (inductor has its own by default)."""
+    monkeypatch.setattr(inductor_config, "fallback_random", True)
+
+
+def _env(compile_mode: str):
+    from hiercpg.envs.legged_env import LeggedEnv
+
+    torch.manual_seed(3)
+    cfg = small_cfg(4, sim=dataclasses.replace(SimulationCfg(), compile_env_step=compile_mode))
+    return LeggedEnv(cfg, "cpu")
+
+
+def test_compiled_env_step_matches_the_eager_step(same_random_numbers: None) -> None:
+    eager, compiled = _env("off"), _env("always")
+    actions = torch.randn(12, 4, 8, generator=torch.Generator().manual_seed(1))
+    for step, action in enumerate(actions):
+        results = []
+        for env in (eager, compiled):
+            torch.manual_seed(100 + step)  # both envs draw the same noise, resets and commands
+            obs, rewards, dones, extras = env.step(action)
+            results.append((obs["policy"], obs["critic"], rewards, dones, extras["log"]))
+        (obs_e, critic_e, rew_e, done_e, log_e), (obs_c, critic_c, rew_c, done_c, log_c) = results
+        # Fused kernels sum in another order: float32 round-off, amplified a little by the physics.
+        assert torch.equal(done_e, done_c), step
+        assert torch.allclose(obs_c, obs_e, atol=1e-4), step
+        assert torch.allclose(critic_c, critic_e, atol=1e-4), step
+        assert torch.allclose(rew_c, rew_e, atol=1e-5), step
+        assert log_e.keys() == log_c.keys()
+    assert compiled.state.base_pos_w[:, 2].min() > 0.15  # the robots stood on: not a trivially equal state
+
+
+def test_an_unknown_compile_mode_is_a_clear_error() -> None:
+    with pytest.raises(ValueError, match="compile_env_step must be one of"):
+        SimulationCfg(compile_env_step="yes")
