@@ -29,6 +29,11 @@ def main(argv: list[str] | None = None) -> Path | None:
         type=int,
         help="train with sensor delays: every episode delays IMU, joints and height map by 0..this many ms",
     )
+    parser.add_argument(
+        "--compile_env_step",
+        metavar="{off,cuda,always}",
+        help="torch.compile the env's torch blocks (SimulationCfg.compile_env_step; default: the task's)",
+    )
     parser.add_argument("--distributed", action="store_true", help="multi-GPU under torchrun (one rank per GPU)")
     parser.add_argument("--video", action="store_true", help="record clips of 4 robots into <run>/videos/")
     parser.add_argument("--video_interval", type=positive_int, default=100, help="iterations between clips")
@@ -70,6 +75,9 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         if not isinstance(env_cfg, DescendingEnvCfg):
             raise UsageError(f"--spinal_checkpoint applies to hierarchical tasks, not to task '{task.name}'")
         env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
+    if args.compile_env_step is not None:
+        sim = dataclasses.replace(env_cfg.sim, compile_env_step=args.compile_env_step)
+        env_cfg = dataclasses.replace(env_cfg, sim=sim)
     if args.randomize_delay_ms is not None:
         policy_dt = env_cfg.physics_dt * env_cfg.decimation
         env_cfg = dataclasses.replace(env_cfg, delay=randomised_delay(args.randomize_delay_ms, policy_dt))

@@ -39,14 +39,14 @@ def test_replay_repeats_the_in_place_work_and_rewrites_its_outputs() -> None:
     assert outputs[1] is outputs[3]  # the static output of the captured graph
 
 
-def _deterministic_env(capture: bool):
+def _deterministic_env(capture: bool, compile_mode: str = "off"):
     from hiercpg.envs.legged_env import LeggedEnv
 
     cfg = small_cfg(
         32,
         observations=quiet_observations(),
         commands=CommandCfg(vx_range=(1.0, 1.0)),
-        sim=dataclasses.replace(SimulationCfg(), capture_env_step=capture),
+        sim=dataclasses.replace(SimulationCfg(), capture_env_step=capture, compile_env_step=compile_mode),
     )
     return LeggedEnv(cfg, "cuda")
 
@@ -56,11 +56,13 @@ def _gap(a: torch.Tensor, b: torch.Tensor) -> float:
 
 
 @pytest.mark.gpu
-def test_captured_env_step_matches_the_eager_step() -> None:
+@pytest.mark.parametrize("compile_mode", ["off", "cuda"])
+def test_captured_env_step_matches_the_eager_step(compile_mode: str) -> None:
     # MuJoCo Warp's contact and constraint accumulation is not bitwise deterministic (on an H100 joint
     # velocities of two runs drifted by ~2e-3 after 30 steps), so the captured env is held to the spread
     # of two eager envs, not to bitwise equality.
-    eager, twin, captured = _deterministic_env(False), _deterministic_env(False), _deterministic_env(True)
+    eager, twin = _deterministic_env(False), _deterministic_env(False)
+    captured = _deterministic_env(True, compile_mode)  # replayed graphs, of compiled blocks with "cuda"
     generator = torch.Generator(device="cuda").manual_seed(0)
     for _ in range(30):
         actions = torch.rand(32, 8, device="cuda", generator=generator) * 2.0 - 1.0
