@@ -11,7 +11,8 @@
 #   the cache is packed back into $OUT/warp_cache.tgz at the end, for the next machine.
 # - Helpers: newest_model TASK (the newest run's highest model_<N>.pt under logs/TASK/),
 #   keep_run TASK (that run's config, events and newest checkpoint into $RES/run_TASK/, to
-#   carry back with --resume on a fresh machine).
+#   carry back with --resume on a fresh machine), keep_runs TASK SUFFIX (the same for every run folder
+#   whose name ends in SUFFIX, into $RES/TASK/<run>/).
 set -uo pipefail
 export PYTHONUNBUFFERED=1
 budget=${BUDGET:-570}
@@ -29,7 +30,16 @@ keep_run() {
   cp "$run"config.json "$run"events.out.* "$(newest_model "$1")" "$RES/run_$1/" 2>/dev/null
   basename "$run" > "$RES/run_$1/RUN_NAME"
 }
-export -f newest_run newest_model keep_run
+keep_runs() {  # keep_runs TASK SUFFIX: every run folder logs/TASK/*SUFFIX, as keep_run does, into $RES/TASK/<run>/
+  local d best
+  for d in logs/"$1"/*"$2"/; do
+    [ -d "$d" ] || continue
+    mkdir -p "$RES/$1/$(basename "$d")"
+    best=$(ls "$d"model_*.pt 2>/dev/null | awk -F'model_' '{print $NF" "$0}' | sort -n | tail -1 | cut -d' ' -f2)
+    cp "$d"config.json "$d"events.out.* $best "$RES/$1/$(basename "$d")/" 2>/dev/null
+  done
+}
+export -f newest_run newest_model keep_run keep_runs
 
 if [ -f .gpu/warp_cache.tgz ]; then mkdir -p ~/.cache/warp && tar xzf .gpu/warp_cache.tgz -C ~/.cache/warp; fi
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$RES/gpu.txt"
