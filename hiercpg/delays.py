@@ -7,8 +7,12 @@ After a reset an env's history is filled with its first observation, so no value
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import torch
+
+if TYPE_CHECKING:
+    from hiercpg.envs.observations import ObservationLayout
 
 
 @dataclass(frozen=True)
@@ -73,6 +77,14 @@ class DelayBuffer:
         return self.history[rows, self._env_index]
 
 
+def delay_columns(layout: ObservationLayout, groups: tuple[str, ...]) -> torch.Tensor:
+    """(num_obs,) bool: the observation columns of the given sensor groups ("all" = every sensor)."""
+    mask = layout.group_mask(SENSOR_GROUPS if "all" in groups else groups)
+    if not mask.any():
+        raise ValueError(f"no observation term belongs to the delayed groups {groups}")
+    return mask
+
+
 class ObservationDelays:
     """Per-env delays of chosen observation columns, and whose inputs (spinal, descending) they apply to.
 
@@ -89,6 +101,20 @@ class ObservationDelays:
             torch.zeros(num_envs, dtype=torch.bool),
             torch.zeros(num_envs, dtype=torch.bool),
         )
+
+    @classmethod
+    def from_cfg(cls, cfg: DelayCfg, layout: ObservationLayout, num_envs: int, device: str) -> ObservationDelays:
+        """cfg for every env (none by default; with max_steps a fresh draw every episode); experiments change
+        them later with set()."""
+        delays = cls(num_envs, layout.size, device)
+        used = cfg.steps or cfg.max_steps
+        columns = delay_columns(layout, cfg.groups) if used else torch.zeros(layout.size, dtype=torch.bool)
+        whose = [torch.full((num_envs,), cfg.policy in (p, "both"), device=device) for p in ("spinal", "descending")]
+        steps = torch.full((num_envs,), 0 if cfg.max_steps else cfg.steps, device=device)
+        delays.set(steps, columns.expand(num_envs, -1), *whose, capacity=cfg.max_steps)
+        if cfg.max_steps:
+            delays.resample(torch.ones(num_envs, dtype=torch.bool, device=device), cfg.max_steps)
+        return delays
 
     def set(
         self,

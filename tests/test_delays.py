@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from hiercpg.delays import DelayBuffer, DelayCfg, ObservationDelays
+from hiercpg.delays import DelayBuffer, DelayCfg, ObservationDelays, delay_columns
 
 
 def test_a_delay_of_k_steps_returns_the_value_from_k_steps_ago() -> None:
@@ -68,7 +68,7 @@ def test_env_set_delays_per_env_and_per_policy(cpu_device: str) -> None:
     from tests.conftest import quiet_observations, small_cfg
 
     env = LeggedEnv(small_cfg(3, observations=quiet_observations()), cpu_device)
-    joints = env.delay_columns(("joints",))
+    joints = delay_columns(env.obs_layout, ("joints",))
     env.set_delays(
         torch.tensor([0, 2, 2]),
         joints.expand(3, -1),

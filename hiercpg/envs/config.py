@@ -14,6 +14,7 @@ from hiercpg.cpg import CpgCfg
 from hiercpg.delays import DelayCfg
 from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
+from hiercpg.envs.randomization import RandomizationCfg
 from hiercpg.envs.state import RobotState
 from hiercpg.sim import SimulationCfg
 from hiercpg.sim.actuation import PdGains
@@ -124,3 +125,5 @@ class EnvCfg:
     """None: no height map (phase 1)."""
     delay: DelayCfg = field(default_factory=DelayCfg)
     """Sensorimotor delay of the policies' inputs (the delay experiments; none while training)."""
+    randomization: RandomizationCfg = field(default_factory=RandomizationCfg)
+    """Domain randomisation (none by default; the robust tasks set hiercpg.envs.randomization.ROBUST)."""

@@ -17,9 +17,10 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from hiercpg.cpg import LEG_SIDES, inverse_kinematics
-from hiercpg.delays import SENSOR_GROUPS, ObservationDelays
+from hiercpg.delays import ObservationDelays
 from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.observations import ObservationLayout
+from hiercpg.envs.randomization import DomainRandomizer
 from hiercpg.envs.rewards import RewardTable
 from hiercpg.envs.robot import build_model, check_joint_order, foot_sensor_columns
 from hiercpg.envs.state import RobotState, make_robot_state
@@ -102,6 +103,7 @@ class LeggedEnv(VecEnv):
             grid = torch.cartesian_prod(torch.tensor(cfg.height_scan.x), torch.tensor(cfg.height_scan.y))
             self._scan_points_b = grid.to(device).unsqueeze(0)  # (1, P, 2), x-major
 
+        self.randomizer = DomainRandomizer(cfg.randomization, self.sim, self.cpg, self.dt)
         self.sim.set_substeps(
             lambda: self.cpg.substep(self.sim.data.qpos, self.sim.data.qvel, self.sim.data.ctrl), cfg.decimation
         )
@@ -115,7 +117,7 @@ class LeggedEnv(VecEnv):
         self.state = self._refresh_state()
         self.obs_layout = ObservationLayout(cfg.observations.terms, self.state)
         self.num_obs = self.obs_layout.size
-        self._setup_delay()
+        self.delays = ObservationDelays.from_cfg(cfg.delay, self.obs_layout, n, device)
         self._obs = self._compute_observations(torch.ones(n, dtype=torch.bool, device=device))
         """Persistent observation buffers, updated in place every step (the spinal actor reads them)."""
 
@@ -204,6 +206,7 @@ class LeggedEnv(VecEnv):
         self._reset_state(dones)
         if self.cfg.delay.max_steps:  # delay randomisation: each episode its own delay
             self.delays.resample(dones, self.cfg.delay.max_steps)
+        self.randomizer.push(self.sim.qvel[:, 0:3], self.episode_length_buf)
         self.state = self._refresh_state()
         self._resample_commands_due()
         self.last_base_pos_w[:] = self.state.base_pos_w
@@ -276,26 +279,6 @@ class LeggedEnv(VecEnv):
         """'policy' (the spinal policy's input here; delayed where the delay applies to it), 'critic' (clean)."""
         policy = torch.where(self.delays.spinal.unsqueeze(1), delayed, noisy)
         return TensorDict({"policy": policy, "critic": clean}, batch_size=[self.num_envs], device=self.device)
-
-    def _setup_delay(self) -> None:
-        """cfg.delay for every env (none by default; with max_steps a fresh draw every episode); experiments
-        change it with set_delays()."""
-        delay, n = self.cfg.delay, self.num_envs
-        self.delays = ObservationDelays(n, self.num_obs, self.device)
-        used = delay.steps or delay.max_steps
-        columns = self.delay_columns(delay.groups) if used else torch.zeros(self.num_obs, dtype=torch.bool)
-        whose = [torch.full((n,), delay.policy in (p, "both"), device=self.device) for p in ("spinal", "descending")]
-        steps = torch.full((n,), 0 if delay.max_steps else delay.steps, device=self.device)
-        self.delays.set(steps, columns.expand(n, -1), *whose, capacity=delay.max_steps)
-        if delay.max_steps:
-            self.delays.resample(torch.ones(n, dtype=torch.bool, device=self.device), delay.max_steps)
-
-    def delay_columns(self, groups: tuple[str, ...]) -> torch.Tensor:
-        """(num_obs,) bool: the observation columns of the given sensor groups ("all" = every sensor)."""
-        mask = self.obs_layout.group_mask(SENSOR_GROUPS if "all" in groups else groups)
-        if not mask.any():
-            raise ValueError(f"no observation term belongs to the delayed groups {groups}")
-        return mask
 
     def set_delays(
         self, steps: torch.Tensor, columns: torch.Tensor, spinal: torch.Tensor, descending: torch.Tensor
@@ -373,6 +356,8 @@ class LeggedEnv(VecEnv):
         sim.qpos[:] = torch.where(column, qpos, sim.qpos)
         sim.qvel[:] = torch.where(column, qvel, sim.qvel)
         self.cpg.reset_masked(mask)
+        if self.randomizer.enabled:
+            self.randomizer.randomize(mask)
         self.heading_target[:] = torch.where(mask, yaw, self.heading_target)
         self.last_base_pos_w[:] = torch.where(column, qpos[:, 0:3], self.last_base_pos_w)
         self.episode_start_xy[:] = torch.where(column, xy, self.episode_start_xy)

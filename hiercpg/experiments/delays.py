@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from hiercpg.cli import UsageError, fail, positive_int, print_row
+from hiercpg.delays import delay_columns
 from hiercpg.experiments.common import (
     PolicySource,
     course_env_cfg,
@@ -86,11 +87,9 @@ def run_terrain(
     duration = course_end / vx * 1.5 + 3.0
     env = source_env(source, cfg, num_envs, vx, duration, device)
     steps = torch.tensor([d for _, _, d in grid], device=device).repeat_interleave(trials)
+    no_columns = torch.zeros(env.num_obs, dtype=torch.bool, device=device)
     columns_mask = torch.stack(
-        [
-            env.delay_columns((g,)) if g != "none" else torch.zeros(env.num_obs, dtype=torch.bool, device=device)
-            for _, g, _ in grid
-        ]
+        [delay_columns(env.obs_layout, (g,)) if g != "none" else no_columns for _, g, _ in grid]
     ).repeat_interleave(trials, dim=0)
     to_spinal = torch.tensor([p == "spinal" for p, _, _ in grid], device=device).repeat_interleave(trials)
     env.set_delays(steps, columns_mask, to_spinal, ~to_spinal & (steps > 0))

@@ -57,6 +57,7 @@ def cpg_pd_kernel(
     nu: wp.array2d(dtype=float),
     x_off: wp.array2d(dtype=float),
     z_off: wp.array2d(dtype=float),
+    gain_scale: wp.array2d(dtype=float),
     r: wp.array2d(dtype=float),
     r_dot: wp.array2d(dtype=float),
     theta: wp.array2d(dtype=float),
@@ -79,10 +80,13 @@ def cpg_pd_kernel(
     foot = leg_foot_target(params, amp[0], phase, x_off[world, leg], z_off[world, leg], leg)
     q_des = leg_ik(foot, leg_side(leg), params)
     leg_power = 0.0
+    kp = pd.kp * gain_scale[world, 0]
+    kd = pd.kd * gain_scale[world, 1]
+    strength = gain_scale[world, 2]
     for j in range(3):
         q = qpos[world, 7 + 3 * leg + j]
         dq = qvel[world, 6 + 3 * leg + j]
-        tau = wp.clamp(pd.kp * (q_des[j] - q) - pd.kd * dq, -pd.torque_limit, pd.torque_limit)
+        tau = wp.clamp(strength * (kp * (q_des[j] - q) - kd * dq), -pd.torque_limit, pd.torque_limit)
         ctrl[world, 3 * leg + j] = tau
         leg_power += wp.abs(tau * dq)
     # Mean mechanical power over the policy step: each substep adds its share.
@@ -125,6 +129,9 @@ class CentralPatternGenerator:
         self.theta: torch.Tensor = views["theta"]
         self.power: torch.Tensor = views["power"]
         """Mean |tau * qdot| per leg over the last policy step [W]; zeroed by begin_policy_step()."""
+        self._wp["gain_scale"] = wp.ones((num_envs, 3), dtype=float, device=device)
+        self.gain_scale: torch.Tensor = wp.to_torch(self._wp["gain_scale"])
+        """(N, 3) per-robot factors on Kp, Kd and the motor torque (all 1 unless randomised)."""
         self.legs = legs
         self.params = cpg_params(cfg, dt, legs)
         self.pd = PdParams()
@@ -169,6 +176,7 @@ class CentralPatternGenerator:
                 a["nu"],
                 a["x_off"],
                 a["z_off"],
+                a["gain_scale"],
                 a["r"],
                 a["r_dot"],
                 a["theta"],

@@ -101,6 +101,25 @@ class Simulation:
         self._reset_graph: wp.Graph | Callable[[], None] | None = None
         self._substeps: Callable[[], None] | None = None
 
+    def per_world_model_fields(self, names: tuple[str, ...]) -> dict[str, torch.Tensor]:
+        """Give each world its own copy of these model fields (domain randomisation); (N, ...) torch views.
+
+        MuJoCo Warp indexes a model field by world modulo its leading size, so a field widened to num_envs
+        rows is read per world. Call before set_substeps(): the captured graphs keep the arrays they saw.
+        """
+        if self._graph is not None:
+            raise RuntimeError("per_world_model_fields() must come before set_substeps() captures the physics")
+        views = {}
+        for name in names:
+            array = getattr(self.model, name)
+            shared = wp.to_torch(array)
+            if shared.shape[0] != self.num_envs:
+                widened = shared[:1].expand(self.num_envs, *shared.shape[1:]).clone()
+                array = wp.from_torch(widened, dtype=array.dtype)
+                setattr(self.model, name, array)
+            views[name] = wp.to_torch(array)
+        return views
+
     def set_substeps(self, pre_substep: Callable[[], None], decimation: int) -> None:
         """Define one `step()` as `decimation` x (pre_substep(); mujoco_warp.step) and capture it.
 
