@@ -79,7 +79,11 @@ class DescendingEnv(LeggedEnv):
         with torch.inference_mode():
             spinal_raw = self.spinal_actor(self._obs)
         self._apply_spinal(spinal_raw)
-        commands, unit = self.offset_map(actions)
+        self._apply_offsets(actions)
+
+    def _apply_offsets(self, raw: torch.Tensor) -> None:
+        """The descending policy's raw output (N, 8) -> x_off, z_off of the CPG."""
+        commands, unit = self.offset_map(raw)
         self.descending_action[:] = unit
         self.cpg.set_offsets(self.offset_map.block(commands, "x_off"), self.offset_map.block(commands, "z_off"))
 

@@ -35,6 +35,10 @@ class PolicyCfg:
     entropy bonus drives the std up (to ~6 in our first GPU run, where clipping makes noise cheap) and
     the deterministic policy then walks ~8 % faster than the stochastic one it was trained as."""
     obs_normalization: bool = True
+    actor_class: str = "MLPModel"
+    """rsl_rl model class of the actor ("module:Class" for one of ours, e.g. phase 3's JointActor)."""
+    actor_kwargs: tuple[tuple[str, object], ...] = ()
+    """Extra constructor arguments of actor_class, as (name, value) pairs (a frozen config holds no dict)."""
 
 
 @dataclass(frozen=True)
@@ -62,7 +66,8 @@ class TrainCfg:
     def to_rsl_rl(self) -> dict:
         """The train_cfg dict that rsl_rl's OnPolicyRunner expects (a fresh dict each call)."""
         actor = {
-            "class_name": "MLPModel",
+            "class_name": self.policy.actor_class,
+            **dict(self.policy.actor_kwargs),
             "hidden_dims": list(self.policy.hidden_dims),
             "activation": self.policy.activation,
             "obs_normalization": self.policy.obs_normalization,
@@ -73,7 +78,10 @@ class TrainCfg:
                 "std_type": "scalar",
             },
         }
-        critic = {key: actor[key] for key in ("class_name", "hidden_dims", "activation", "obs_normalization")}
+        critic = {
+            "class_name": "MLPModel",
+            **{key: actor[key] for key in ("hidden_dims", "activation", "obs_normalization")},
+        }
         return {
             "seed": self.seed,
             "num_steps_per_env": self.num_steps_per_env,

@@ -1,7 +1,7 @@
 """The A1 tasks of the paper, registered by name."""
 
 from hiercpg.registry import Task, register
-from hiercpg.tasks import a1_descending, a1_descending_climb, a1_spinal
+from hiercpg.tasks import a1_descending, a1_descending_climb, a1_joint, a1_spinal
 
 register(
     Task(
@@ -28,5 +28,14 @@ register(
         a1_descending_climb.env_cfg,
         a1_descending_climb.train_cfg,
         "Phase 2 with the climbing recipe (wider zero-centred offsets, scan over the hind feet, action penalty)",
+    )
+)
+register(
+    Task(
+        "a1_joint",
+        a1_joint.ENV_CLASS,
+        a1_joint.env_cfg,
+        a1_joint.train_cfg,
+        "Phase 3: both policies fine-tuned together from the committed spinal and climbing policies",
     )
 )

@@ -1,0 +1,63 @@
+"""Phase 3: the joint actor starts as the two policies it is built from, and its trust region pulls back."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+
+from hiercpg.rl.joint_actor import JointActor
+from tests.conftest import random_actor_file
+
+
+def _obs(n: int = 5) -> TensorDict:
+    policy = torch.randn(n, 30)
+    return TensorDict({"policy": policy, "spinal": policy[:, :12].clone()}, batch_size=[n])
+
+
+def _joint(tmp_path: Path, anchor: float = 0.5):
+    obs = _obs()
+    spinal = random_actor_file(tmp_path / "spinal.pt", obs["spinal"], ["spinal"], "a1_spinal", seed=1)
+    descending = random_actor_file(tmp_path / "desc.pt", obs["policy"], ["policy"], "a1_descending", seed=2)
+    distribution = {"class_name": "GaussianDistribution", "init_std": 1.0, "std_type": "scalar"}
+    joint = JointActor(
+        obs,
+        {"actor": ["policy"]},
+        "actor",
+        16,
+        spinal_checkpoint=str(tmp_path / "spinal.pt"),
+        descending_checkpoint=str(tmp_path / "desc.pt"),
+        anchor=anchor,
+        distribution_cfg=distribution,
+    )
+    return joint, spinal, descending, obs
+
+
+def test_the_joint_actor_starts_as_the_spinal_and_descending_actors(tmp_path: Path) -> None:
+    joint, spinal, descending, obs = _joint(tmp_path)
+    with torch.no_grad():
+        expected = torch.cat([spinal(obs), descending(obs)], dim=1)
+        assert torch.allclose(joint(obs), expected, atol=1e-6)
+    stds = torch.cat([spinal.distribution.std_param, descending.distribution.std_param])
+    assert torch.equal(joint.distribution.std_param.detach(), stds)
+
+
+def test_the_spinal_normaliser_keeps_phase_1_statistics(tmp_path: Path) -> None:
+    joint, spinal, _, obs = _joint(tmp_path)
+    joint.train()
+    before = joint.obs_normalizer.mean
+    joint.update_normalization(TensorDict({"policy": 10.0 + obs["policy"]}, batch_size=[5]))
+    assert torch.equal(joint.spinal_normalizer.mean, spinal.obs_normalizer.mean)
+    assert not torch.equal(joint.obs_normalizer.mean, before)  # the descending one learns as usual
+
+
+def test_the_trust_region_pulls_the_spinal_head_back_to_its_phase_1_weights(tmp_path: Path) -> None:
+    joint, _, _, obs = _joint(tmp_path, anchor=0.5)
+    first = joint.mlp.spinal[0].weight
+    with torch.no_grad():
+        first.add_(0.2)  # moved away from the anchor
+    (0.0 * joint(obs).sum()).backward()  # no loss gradient: what is left is the pull
+    assert torch.allclose(first.grad, torch.full_like(first, 0.5 * 0.2), atol=1e-6)
+    assert joint.mlp.descending[0].weight.grad.abs().max() == 0.0  # the descending head is free
+    assert abs(joint.spinal_drift().item() - 0.2 * first.numel() ** 0.5) < 1e-3
