@@ -53,6 +53,7 @@ def export(
     from hiercpg.envs.descending_env import DescendingEnvCfg
     from hiercpg.eval import task_policy
     from hiercpg.registry import get_task
+    from hiercpg.rl.joint_actor import JointActor
     from hiercpg.rl.policy import save_actor
     from hiercpg.rl.runner import output_dir
     from hiercpg.sim import resolve_device
@@ -68,6 +69,8 @@ def export(
     actor = task_policy(task, env, str(checkpoint), device)
     offset_map = env.offset_map
     spinal, descending = (env.spinal_actor, actor) if offset_map is not None else (actor, None)
+    if isinstance(actor, JointActor):  # phase 3: both actors come from the one checkpoint
+        spinal, descending = actor.split(env.get_observations(), task.make_train_cfg())
     num_spinal_obs = spinal.obs_dim
     controller = CpgController(
         spinal.as_jit(),
@@ -85,7 +88,10 @@ def export(
     if descending is not None:
         weights["descending_actor_state_dict"] = _cpu_state(descending)
     save_atomic(weights, out_dir / "weights.pt")
-    write_metadata(out_dir / "metadata.json", controller_spec(task.name, env, num_spinal_obs, task.make_train_cfg()))
+    write_metadata(
+        out_dir / "metadata.json",
+        controller_spec(task.name, env, num_spinal_obs, task.make_train_cfg().with_plain_actor()),
+    )
     if actor_out is not None:
         actor_out.parent.mkdir(parents=True, exist_ok=True)
         save_actor(actor, actor_out, task.name, env.num_obs, env.num_actions, env.policy_contract())

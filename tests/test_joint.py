@@ -5,8 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
+from rsl_rl.models import MLPModel
 from tensordict import TensorDict
 
+from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.joint_actor import JointActor
 from tests.conftest import random_actor_file
 
@@ -61,3 +63,13 @@ def test_the_trust_region_pulls_the_spinal_head_back_to_its_phase_1_weights(tmp_
     assert torch.allclose(first.grad, torch.full_like(first, 0.5 * 0.2), atol=1e-6)
     assert joint.mlp.descending[0].weight.grad.abs().max() == 0.0  # the descending head is free
     assert abs(joint.spinal_drift().item() - 0.2 * first.numel() ** 0.5) < 1e-3
+
+
+def test_the_joint_actor_splits_back_into_two_plain_actors(tmp_path: Path) -> None:
+    joint, _, _, obs = _joint(tmp_path)
+    with torch.no_grad():
+        for param in joint.mlp.parameters():  # trained away from both starting actors
+            param.add_(0.01 * torch.randn_like(param))
+        spinal, descending = joint.split(obs, TrainCfg())
+        assert type(spinal) is MLPModel and type(descending) is MLPModel
+        assert torch.allclose(torch.cat([spinal(obs), descending(obs)], dim=1), joint(obs), atol=1e-6)

@@ -64,7 +64,9 @@ def check_compatible(data: dict, path: str | Path, task: str, num_obs: int, num_
     weights = [v for k, v in data["actor_state_dict"].items() if k.startswith("mlp.") and k.endswith(".weight")]
     if not weights:
         raise CheckpointError(f"checkpoint '{path}' has no MLP actor weights")
-    saved_obs, saved_act = weights[0].shape[1], weights[-1].shape[0]
+    saved_obs, saved_act = info.get("num_obs"), info.get("num_actions")
+    if saved_obs is None or saved_act is None:  # older files: the sizes of the MLP's first and last layers
+        saved_obs, saved_act = weights[0].shape[1], weights[-1].shape[0]
     if saved_obs != num_obs or saved_act != num_actions:
         raise CheckpointError(
             f"checkpoint '{path}' has observation/action sizes {saved_obs}/{saved_act}; "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import asdict, dataclass, field
 
 
@@ -62,6 +63,11 @@ class TrainCfg:
     worlds whose physics went non-finite and zeroes their reward (tests/test_env.py)."""
     tf32: bool = True
     """TensorFloat-32 matmuls for the MLPs on CUDA (rsl_rl leaves PyTorch's full-precision default)."""
+
+    def with_plain_actor(self) -> TrainCfg:
+        """The same networks as plain MLPModels: what each head of a phase-3 joint actor exports as."""
+        plain = dataclasses.replace(self.policy, actor_class="MLPModel", actor_kwargs=())
+        return dataclasses.replace(self, policy=plain)
 
     def to_rsl_rl(self) -> dict:
         """The train_cfg dict that rsl_rl's OnPolicyRunner expects (a fresh dict each call)."""

@@ -23,6 +23,7 @@ from tensordict import TensorDict
 from torch import nn
 
 from hiercpg.rl.checkpoints import load_safe
+from hiercpg.rl.config import TrainCfg
 
 SPINAL_ACTIONS = 8
 
@@ -105,3 +106,25 @@ class JointActor(MLPModel):
             for name, param in self.mlp.spinal.named_parameters()
         ]
         return torch.stack(squares).sum().sqrt()
+
+    def split(self, obs: TensorDict, train_cfg: TrainCfg) -> tuple[MLPModel, MLPModel]:
+        """The spinal and the descending actor this one is made of (for export, sim2sim and play of either)."""
+        from hiercpg.rl.policy import make_actor
+
+        std_name = "std_param" if hasattr(self.distribution, "std_param") else "log_std_param"
+        std = getattr(self.distribution, std_name).detach()
+        actors = []
+        for group, head, normalizer, stds in (
+            ("spinal", self.mlp.spinal, self.spinal_normalizer, std[:SPINAL_ACTIONS]),
+            ("policy", self.mlp.descending, self.obs_normalizer, std[SPINAL_ACTIONS:]),
+        ):
+            actor = make_actor(obs, [group], stds.numel(), train_cfg.with_plain_actor()).to(std.device)
+            actor.mlp.load_state_dict(head.state_dict())
+            actor.obs_normalizer.load_state_dict(normalizer.state_dict())
+            with torch.no_grad():
+                getattr(actor.distribution, std_name).copy_(stds)
+            actors.append(actor.eval())
+        return actors[0], actors[1]
+
+    def as_jit(self) -> nn.Module:
+        raise NotImplementedError("a joint actor exports as its two actors: python -m hiercpg.export --task a1_joint")

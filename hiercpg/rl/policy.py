@@ -6,6 +6,7 @@ from pathlib import Path
 
 import torch
 from rsl_rl.models import MLPModel
+from rsl_rl.utils import resolve_callable
 from tensordict import TensorDict
 
 from hiercpg.rl.checkpoints import check_compatible, check_contract, load_safe, save_atomic
@@ -16,7 +17,8 @@ def make_actor(obs: TensorDict, obs_groups: list[str], num_actions: int, train_c
     """An actor with the architecture of train_cfg, reading the given observation groups."""
     policy = train_cfg.policy
     rsl = train_cfg.to_rsl_rl()["actor"]
-    return MLPModel(
+    model_class = resolve_callable(policy.actor_class)
+    return model_class(
         obs,
         {"actor": obs_groups},
         "actor",
@@ -25,6 +27,7 @@ def make_actor(obs: TensorDict, obs_groups: list[str], num_actions: int, train_c
         activation=policy.activation,
         obs_normalization=policy.obs_normalization,
         distribution_cfg=rsl["distribution_cfg"],
+        **dict(policy.actor_kwargs),
     )
 
 
