@@ -171,6 +171,30 @@ def test_delay_command_runs_every_condition_in_one_batch(random_policies: tuple[
     assert bad.returncode == 2 and "multiples of the 10 ms" in bad.stderr
 
 
+def test_delay_compare_runs_both_policies_through_the_same_grid(
+    random_policies: tuple[Path, Path], tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    result = run_experiment(
+        "delays", random_policies, out, "--delays_ms", "30", "--terrains", "flat", "--trials", "1",
+        "--compare", str(random_policies[1]),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-2000:]
+    rows = [json.loads(line) for line in result.stdout.splitlines() if line.startswith("{")]
+    assert [r["source"] for r in rows].count("compare") == 8 == [r["source"] for r in rows].count("policy")
+    assert {p.name for p in out.iterdir()} >= {"delays.png", "delays_compare.png", "delays_difference.png"}
+
+
+def test_the_difference_is_taken_cell_by_cell() -> None:
+    from hiercpg.experiments.delays import difference_rows
+
+    def row(group: str, success: float) -> dict:
+        return {"terrain": "flat", "policy": "descending", "group": group, "delay_ms": 30, "success": success}
+
+    difference = difference_rows([row("imu", 1.0), row("vision", 0.4)], [row("vision", 0.6), row("imu", 0.2)])
+    assert [r["success"] for r in difference] == [0.8, -0.2]
+
+
 class _ObsOnlyEnv:
     """What descending_policy reads from an env: its observations, action count and policy contract."""
 

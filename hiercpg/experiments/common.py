@@ -60,26 +60,32 @@ def parse_experiment_args(parser: ArgumentParser, argv: list[str] | None, experi
     """Parse, seed torch, and pick the output folder: --out, else a fresh run folder under logs/ (the
     committed results in docs/ are only rewritten when --out names them). args.policy is the PolicySource."""
     from hiercpg import LOGS_DIR
-    from hiercpg.cli import fail
-    from hiercpg.registry import get_task
     from hiercpg.rl.runner import new_run_dir
 
     args = parser.parse_args(argv)
+    args.policy = policy_source(args, args.task, args.checkpoint, args.spinal_checkpoint)
+    torch.manual_seed(args.seed)
+    args.out = args.out if args.out is not None else new_run_dir(LOGS_DIR / "experiments" / experiment)
+    return args
+
+
+def policy_source(args, task_name: str, checkpoint: str | None, spinal_checkpoint: str | None) -> PolicySource:
+    """A PolicySource of a registered hierarchical task (its committed policy unless a checkpoint is named),
+    with the MuJoCo Warp buffer sizes of args (--nconmax, --njmax); a one-line exit on a bad task."""
+    from hiercpg.cli import fail
+    from hiercpg.registry import get_task
+
     try:
-        task = get_task(args.task)
+        task = get_task(task_name)
     except ValueError as error:
         fail(str(error))
     env_cfg = task.make_env_cfg()
     if not isinstance(env_cfg, DescendingEnvCfg):
-        fail(f"task '{args.task}' is not a hierarchical (descending) task")
+        fail(f"task '{task_name}' is not a hierarchical (descending) task")
     buffers = {k: v for k, v in (("nconmax", args.nconmax), ("njmax", args.njmax)) if v is not None}
     if buffers:  # a warning "... overflowed (raise nconmax)" names what to raise
         env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, **buffers))
-    checkpoint = args.checkpoint or str(committed_policy(task.name))
-    args.policy = PolicySource(task, env_cfg, checkpoint, args.spinal_checkpoint)
-    torch.manual_seed(args.seed)
-    args.out = args.out if args.out is not None else new_run_dir(LOGS_DIR / "experiments" / experiment)
-    return args
+    return PolicySource(task, env_cfg, checkpoint or str(committed_policy(task.name)), spinal_checkpoint)
 
 
 def course_env_cfg(columns: np.ndarray, base: DescendingEnvCfg) -> DescendingEnvCfg:

@@ -3,6 +3,7 @@ at a time (IMU, joint states, height map, all) in one policy's inputs at a time 
 
     python -m hiercpg.experiments.delays [--checkpoint <descending policy>] [--spinal_checkpoint FILE]
         [--delays_ms 10 30 50 90 170 250 330] [--trials 5] [--vx 0.9] [--device D] [--json] [--out DIR]
+        [--compare <second descending policy> [--compare_task TASK]]
 
 Every (policy, group, delay, trial) is one env of one batch per terrain, with its own ring buffer (the
 policies were trained without delay). The height map only reaches the descending policy. Writes
@@ -28,6 +29,7 @@ from hiercpg.experiments.common import (
     experiment_parser,
     outcome,
     parse_experiment_args,
+    policy_source,
     save_figure,
     source_env,
     walk_course,
@@ -115,7 +117,16 @@ def run_terrain(
     return rows, period
 
 
-def plot(rows: list[dict], delays_ms: list[int], path: Path) -> None:
+def difference_rows(rows: list[dict], baseline: list[dict]) -> list[dict]:
+    """rows minus baseline, cell by cell (same grid): the success the first pair gains over the second."""
+    key = ("terrain", "policy", "group", "delay_ms")
+    base = {tuple(r[k] for k in key): r["success"] for r in baseline}
+    return [{**r, "success": round(r["success"] - base[tuple(r[k] for k in key)], 3)} for r in rows]
+
+
+def plot(
+    rows: list[dict], delays_ms: list[int], path: Path, title: str | None = None, difference: bool = False
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -123,6 +134,7 @@ def plot(rows: list[dict], delays_ms: list[int], path: Path) -> None:
 
     terrains = list(dict.fromkeys(r["terrain"] for r in rows))
     trials = rows[0]["trials"] if rows else None
+    low, cmap, label = (-1, "RdBu", "success difference") if difference else (0, "RdYlGn", "success share")
     fig, axes = plt.subplots(len(terrains), 2, figsize=(11, 1.9 * len(terrains) + 1.2), squeeze=False)
     image = None
     for i, terrain in enumerate(terrains):
@@ -131,21 +143,21 @@ def plot(rows: list[dict], delays_ms: list[int], path: Path) -> None:
             cell = {(r["group"], r["delay_ms"]): r for r in rows if r["terrain"] == terrain and r["policy"] == policy}
             grid = np.array([[cell[(g, d)]["success"] for d in delays_ms] for g in groups])
             ax = axes[i, j]
-            image = ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
+            image = ax.imshow(grid, vmin=low, vmax=1, cmap=cmap, aspect="auto")
             ax.set_yticks(range(len(groups)), groups, fontsize=7)
             shares = [cell[(groups[0], d)]["delay_gait_share"] for d in delays_ms]
             ax.set_xticks(
                 range(len(delays_ms)), [f"{d}\n{s:.0%}" for d, s in zip(delays_ms, shares, strict=True)], fontsize=6
             )
             for (y, x), value in np.ndenumerate(grid):
-                ax.text(x, y, f"{value:.1f}", ha="center", va="center", fontsize=8)
+                ax.text(x, y, f"{value:+.1f}" if difference else f"{value:.1f}", ha="center", va="center", fontsize=8)
             ax.set_title(f"{terrain}: {policy} policy delayed", fontsize=8)
     fig.supxlabel("delay [ms] / share of the gait cycle", fontsize=8)
     of = f" of {trials} trials" if trials else ""
-    fig.suptitle(f"success share{of} per cell (1.0 = every robot crossed the terrain)", fontsize=9)
+    fig.suptitle(title or f"success share{of} per cell (1.0 = every robot crossed the terrain)", fontsize=9)
     fig.tight_layout()
     if image is not None:
-        fig.colorbar(image, ax=axes, shrink=0.6, label="success share")
+        fig.colorbar(image, ax=axes, shrink=0.6, label=label)
     save_figure(fig, path)
 
 
@@ -157,7 +169,21 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--terrains", nargs="+", default=list(TERRAINS), choices=list(TERRAINS), help="terrains")
     parser.add_argument("--trials", type=positive_int, default=5, help="robots per cell")
     parser.add_argument("--vx", type=float, default=0.9, help="commanded speed [m/s]")
+    parser.add_argument(
+        "--compare",
+        metavar="CHECKPOINT",
+        help="a second descending policy run through the same grid; adds delays_difference.png (first - second)",
+    )
+    parser.add_argument("--compare_task", help="the second policy's task (default: --task)")
+    parser.add_argument("--compare_spinal_checkpoint", help="the second policy's spinal actor (default: committed)")
     args = parse_experiment_args(parser, argv, "delays")
+    if args.compare_task and not args.compare:
+        fail("--compare_task needs --compare CHECKPOINT")
+    sources = {"policy": args.policy}
+    if args.compare:
+        sources["compare"] = policy_source(
+            args, args.compare_task or args.task, args.compare, args.compare_spinal_checkpoint
+        )
     if any(d <= 0 or d % 10 for d in args.delays_ms):
         fail("--delays_ms must be positive multiples of the 10 ms policy step")
     from hiercpg.sim import resolve_device
@@ -167,19 +193,27 @@ def main(argv: list[str] | None = None) -> list[dict]:
         device = resolve_device(args.device)
         steps = [d // 10 for d in args.delays_ms]
         for terrain in args.terrains:
-            terrain_rows, period = run_terrain(terrain, args.policy, args.vx, steps, args.trials, device)
-            rows += terrain_rows
-            for row in terrain_rows:
-                print_row(
-                    row,
-                    args.json,
-                    f"{terrain:14s} {row['policy']:10s} {row['group']:7s} {row['delay_ms']:4d} ms "
-                    f"({row['delay_gait_share']:.0%} of {period:.2f} s)  success {row['success']:.1f}",
-                )
+            for name, source in sources.items():
+                terrain_rows, period = run_terrain(terrain, source, args.vx, steps, args.trials, device)
+                terrain_rows = [{**row, "source": name} for row in terrain_rows]
+                rows += terrain_rows
+                for row in terrain_rows:
+                    print_row(
+                        row,
+                        args.json,
+                        f"{name:8s} {terrain:14s} {row['policy']:10s} {row['group']:7s} {row['delay_ms']:4d} ms "
+                        f"({row['delay_gait_share']:.0%} of {period:.2f} s)  success {row['success']:.1f}",
+                    )
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
     write_csv(args.out / "delays.csv", rows)
-    plot([r for r in rows if r["policy"] != "none"], args.delays_ms, args.out / "delays.png")
+    delayed = {name: [r for r in rows if r["source"] == name and r["policy"] != "none"] for name in sources}
+    plot(delayed["policy"], args.delays_ms, args.out / "delays.png")
+    if args.compare:
+        plot(delayed["compare"], args.delays_ms, args.out / "delays_compare.png")
+        title = f"success of {args.policy.checkpoint} minus {sources['compare'].checkpoint}"
+        difference = difference_rows(delayed["policy"], delayed["compare"])
+        plot(difference, args.delays_ms, args.out / "delays_difference.png", title=title, difference=True)
     return rows
 
 
