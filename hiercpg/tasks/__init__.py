@@ -1,7 +1,7 @@
 """The A1 tasks of the paper, registered by name."""
 
 from hiercpg.registry import Task, register
-from hiercpg.tasks import a1_descending, a1_descending_climb, a1_joint, a1_spinal
+from hiercpg.tasks import a1_descending, a1_descending_climb, a1_joint, a1_spinal, a1_spinal_robust
 
 register(
     Task(
@@ -10,6 +10,15 @@ register(
         a1_spinal.env_cfg,
         a1_spinal.train_cfg,
         "Phase 1: spinal CPG policy (mu, nu of 4 legs) on flat ground",
+    )
+)
+register(
+    Task(
+        "a1_spinal_robust",
+        a1_spinal_robust.ENV_CLASS,
+        a1_spinal_robust.env_cfg,
+        a1_spinal_robust.train_cfg,
+        "Phase 1 on randomised robots (masses, friction, motors, PD gains, joints, pushes) for transfer",
     )
 )
 register(
