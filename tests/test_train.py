@@ -71,7 +71,12 @@ def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--task", "a1_nope"], "unknown task 'a1_nope'; known tasks: a1_descending, a1_descending_climb, a1_spinal"),
+        (
+            ["--task", "a1_nope"],
+            "unknown task 'a1_nope'; known tasks: a1_descending, a1_descending_climb, a1_joint, a1_spinal, "
+            "a1_spinal_robust",
+        ),
+        (["--compile_env_step", "yes"], "compile_env_step must be one of ('off', 'cuda', 'always') (got 'yes')"),
         (["--num_envs", "0"], "must be at least 1"),
         (["--bogus_flag"], "unrecognized arguments: --bogus_flag"),
         (["--resume", "--checkpoint", "/nonexistent/model_5.pt"], "does not exist"),
@@ -125,3 +130,17 @@ def test_sigterm_saves_a_checkpoint_before_exiting(tmp_path: Path) -> None:
     assert "hiercpg: interrupted; saved" in text and "--resume --load_run" in text
     (run,) = list((tmp_path / "a1_spinal").iterdir())
     assert any(p.name.startswith("model_") for p in run.iterdir())
+
+
+def test_phase_3_trains_both_heads_and_its_checkpoint_exports_as_a_hierarchy(tmp_path: Path) -> None:
+    root = tmp_path / "logs"
+    result = run_train("--task", "a1_joint", "--num_envs", "8", "--max_iterations", "1", "--log_root", str(root))
+    assert result.returncode == 0, result.stderr[-2000:]
+    (checkpoint,) = (root / "a1_joint").glob("*/model_0.pt")
+    state = torch.load(checkpoint, weights_only=True)["actor_state_dict"]
+    anchor, weight = state["spinal_anchor_0_weight"], state["mlp.spinal.0.weight"]
+    assert anchor.shape == weight.shape and not torch.equal(anchor, weight)  # trained, and anchored to phase 1
+    from hiercpg.export import export
+
+    out = export("a1_joint", checkpoint, tmp_path / "exported")
+    assert {"controller.pt", "weights.pt", "metadata.json"} <= {p.name for p in out.iterdir()}
