@@ -147,6 +147,9 @@ class ControllerSpec:
         values = {name: data[name] if name in plain else _tuples(data[name]) for name in names}
         for name, config in _NESTED.items():
             if values[name] is not None:
+                unknown = sorted(set(values[name]) - {f.name for f in dataclasses.fields(config)})
+                if unknown:
+                    raise ValueError(f"'{source}': unknown keys {unknown} in '{name}'")
                 values[name] = config(**values[name])
         values["observation"] = tuple(ObservationEntry(**entry) for entry in data["observation"])
         return cls(**values)

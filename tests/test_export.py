@@ -74,6 +74,10 @@ def test_the_controller_spec_round_trips_and_names_what_is_missing(
         ControllerSpec.from_json(data)
     with pytest.raises(ValueError, match="is not hiercpg controller metadata"):
         ControllerSpec.from_json({**data, "format": "hiercpg-controller-2"})
+    edited = json.loads(json.dumps(spec.to_json()))
+    edited["pd"]["kp_gain"] = 80.0  # a hand-edited nested key: named, not a TypeError
+    with pytest.raises(ValueError, match=r"unknown keys \['kp_gain'\] in 'pd'"):
+        ControllerSpec.from_json(edited)
 
 
 def test_hierarchy_export_maps_obs_to_cpg_parameters_and_offsets(tmp_path: Path, cpu_device: str) -> None:
