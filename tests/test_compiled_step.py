@@ -7,6 +7,7 @@ that the GPU uses; the term functions stay the reference.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 
 import pytest
 import torch
@@ -67,9 +68,10 @@ def test_compiled_observation_and_reward_terms_match_the_functions_on_random_sta
 
 
 @pytest.fixture
-def same_random_numbers(monkeypatch: pytest.MonkeyPatch) -> None:
+def same_random_numbers() -> Iterator[None]:
     """Compiled code draws from torch's generator as eager code does (inductor has its own by default)."""
-    monkeypatch.setattr(inductor_config, "fallback_random", True)
+    with inductor_config.patch(fallback_random=True):  # the config's own patch: restored exactly afterwards
+        yield
 
 
 def _env(compile_mode: str):
