@@ -56,6 +56,9 @@ class DescendingEnvCfg(EnvCfg):
 class DescendingEnv(LeggedEnv):
     """Actions are x_off, z_off of the 4 legs; mu, nu come from the frozen spinal actor."""
 
+    offset_actions = slice(0, 8)
+    """The action columns that are the descending policy's (x_off, z_off)."""
+
     def __init__(self, cfg: DescendingEnvCfg, device: str, spinal_train_cfg: TrainCfg | None = None) -> None:
         if cfg.observations.terms[: len(cfg.spinal_terms)] != cfg.spinal_terms:
             raise ValueError("the descending observation must start with the spinal observation terms")

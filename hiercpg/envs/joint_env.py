@@ -15,7 +15,8 @@ class JointEnv(DescendingEnv):
     """Actions (N, 16): spinal raw output (8), then descending raw output (8)."""
 
     num_actions = 16
+    offset_actions = slice(8, 16)
 
     def _apply_actions(self, actions: torch.Tensor) -> None:
         self._apply_spinal(actions[:, :8])
-        self._apply_offsets(actions[:, 8:])
+        self._apply_offsets(actions[:, self.offset_actions])

@@ -52,7 +52,8 @@ def run_speed(
         t = step * env.dt
         actions = act(policy, obs)
         if OFF <= t < ON_AGAIN:
-            actions = torch.zeros_like(actions)  # descending switched off: zero offsets
+            actions = actions.clone()
+            actions[:, env.offset_actions] = 0.0  # descending switched off: zero offsets (raw 0)
         obs, _, dones, extras = env.step(actions)
         fall_time = torch.where(dones & ~extras["time_outs"] & ~fell, t + env.dt, fall_time)
         fell |= dones & ~extras["time_outs"]
