@@ -87,19 +87,22 @@ class ObservationLayout:
     def __init__(self, terms: Sequence[ObsTerm], state: RobotState) -> None:
         self.terms = tuple(terms)
         self.slices: dict[str, slice] = {}
-        noise = []
+        noise, scale = [], []
         start = 0
         for term in self.terms:
             width = term.function(state).shape[1]
             self.slices[term.name] = slice(start, start + width)
             noise.append(torch.full((width,), term.noise * term.scale))
+            scale.append(torch.full((width,), term.scale))
             start += width
         self.size = start
-        self.noise_vec = torch.cat(noise).to(state.base_pos_w.device)
+        device = state.base_pos_w.device
+        self.noise_vec = torch.cat(noise).to(device)
+        self._scale_vec = torch.cat(scale).to(device)  # one multiply for all terms
 
     def compute(self, state: RobotState) -> torch.Tensor:
         """(N, size) scaled, noise-free observation."""
-        return torch.cat([term.function(state) * term.scale for term in self.terms], dim=1)
+        return torch.cat([term.function(state) for term in self.terms], dim=1) * self._scale_vec
 
     def group_mask(self, groups: Sequence[str]) -> torch.Tensor:
         """(size,) bool: the columns of the terms of these sensor groups."""

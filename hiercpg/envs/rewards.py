@@ -112,22 +112,28 @@ class RewardTable:
         self.terms = [(t.name, t.function, t.weight * dt) for t in terms if t.weight != 0.0]
         """(name, function, weight x dt) of every term with a weight."""
         self.params, self.only_positive = params, only_positive
-        self.episode_sums = {name: torch.zeros(num_envs, device=device) for name, _, _ in self.terms}
+        self.names = [name for name, _, _ in self.terms]
+        self._weights = torch.tensor([weight for _, _, weight in self.terms], device=device).unsqueeze(1)
+        self._sums = torch.zeros(len(self.terms), num_envs, device=device)
+        """(terms, N) each term's weighted sum over the running episode (one tensor: a few ops per step)."""
+
+    @property
+    def episode_sums(self) -> dict[str, torch.Tensor]:
+        """Each term's weighted sum over the running episode, (N,) views by name."""
+        return dict(zip(self.names, self._sums.unbind(), strict=True))
 
     def compute(self, state: RobotState) -> torch.Tensor:
         """(N,) this step's reward; each term also adds into its episode sum."""
-        total = torch.zeros(state.base_pos_w.shape[0], device=state.base_pos_w.device)
-        for name, function, weight in self.terms:
-            value = function(state, self.params) * weight
-            self.episode_sums[name] += value
-            total += value
+        if not self.terms:
+            return torch.zeros(state.base_pos_w.shape[0], device=state.base_pos_w.device)
+        values = torch.stack([function(state, self.params) for _, function, _ in self.terms]) * self._weights
+        self._sums += values
+        total = values.sum(dim=0)
         return total.clamp(min=0.0) if self.only_positive else total
 
     def finish_episodes(self, done: torch.Tensor, episode_length_s: float) -> dict[str, torch.Tensor]:
         """Mean per-second return of each term over the episodes ending now (done (N,) float); zeroes their sums."""
         count = done.sum().clamp(min=1.0)
-        stats = {}
-        for name, sums in self.episode_sums.items():
-            stats[f"Episode_Reward/{name}"] = (sums * done).sum() / count / episode_length_s
-            sums.mul_(1.0 - done)
-        return stats
+        means = (self._sums * done).sum(dim=1) / count / episode_length_s
+        self._sums.mul_(1.0 - done)
+        return {f"Episode_Reward/{name}": mean for name, mean in zip(self.names, means.unbind(), strict=True)}
