@@ -99,6 +99,7 @@ class LeggedEnv(VecEnv):
         self.episode_counts = torch.zeros(2, device=device)
         """Episodes ended and, of those, falls, since the env was built (for end-of-run summaries)."""
         self._scan_points_b = None
+        self._no_scan = torch.zeros(n, 0, device=device)
         if cfg.height_scan is not None:
             grid = torch.cartesian_prod(torch.tensor(cfg.height_scan.x), torch.tensor(cfg.height_scan.y))
             self._scan_points_b = grid.to(device).unsqueeze(0)  # (1, P, 2), x-major
@@ -175,7 +176,7 @@ class LeggedEnv(VecEnv):
     def _post_physics(self) -> tuple[RobotState, StepOutputs]:
         """State, terminations, rewards and episode statistics; curriculum and courses of the envs done."""
         self.episode_length_buf += 1
-        self.state = self._refresh_state()
+        self.state = self._refresh_state(scan=False)  # the scan is taken once, after the resets
         nonfinite, overflow = self.sim.invalid_worlds()
         self._overflow_seen.bitwise_or_(self.sim.overflow_bits())  # before the resets clear them
         invalid = nonfinite | overflow
@@ -222,7 +223,8 @@ class LeggedEnv(VecEnv):
         self.spinal_action[:] = unit
         self.cpg.set_rhythm(self.spinal_map.block(commands, "mu"), self.spinal_map.block(commands, "nu"))
 
-    def _refresh_state(self) -> RobotState:
+    def _refresh_state(self, scan: bool = True) -> RobotState:
+        """The RobotState of the simulator now; scan=False leaves the height map empty (N, 0)."""
         sim = self.sim
         # The contact sensor reports the force the foot exerts on the terrain; negate for the force on the foot.
         forces = -sim.sensordata[:, self._foot_sensor_cols].view(self.num_envs, 4, 4)[..., 1:]
@@ -238,7 +240,7 @@ class LeggedEnv(VecEnv):
             heading_target=self.heading_target,
             last_base_pos_w=self.last_base_pos_w,
             default_joint_pos=self.default_joint_pos,
-            height_map=self._height_map(),
+            height_map=self._height_map() if scan else self._no_scan,
             contact_threshold=self.cfg.rewards.contact_force_threshold,
             dt=self.dt,
         )
@@ -246,7 +248,7 @@ class LeggedEnv(VecEnv):
     def _height_map(self) -> torch.Tensor:
         """(N, P) terrain heights at the scan points, yaw-aligned with the trunk; P = 0 without a scanner."""
         if self._scan_points_b is None:
-            return torch.zeros(self.num_envs, 0, device=self.device)
+            return self._no_scan
         base = self.sim.qpos[:, 0:2]
         yaw = quat_to_euler(self.sim.qpos[:, 3:7])[:, 2]
         points = base.unsqueeze(1) + yaw_rotate(yaw, self._scan_points_b.expand(self.num_envs, -1, -1))

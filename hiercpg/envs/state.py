@@ -61,7 +61,8 @@ class RobotState:
     descending_action: torch.Tensor
     """(N, 8) last descending action (x_off, z_off), clipped; zeros in phase 1."""
     height_map: torch.Tensor
-    """(N, P) terrain height below the trunk at the scan points [m]; P = 0 without a scanner."""
+    """(N, P) terrain height below the trunk at the scan points [m]; P = 0 without a scanner. Scanned once
+    per step, for the observation: the state the rewards and terminations see holds an empty (N, 0) map."""
     dt: float
     """Policy step [s]."""
 
