@@ -86,3 +86,32 @@ def test_captured_env_step_matches_the_eager_step(compile_mode: str) -> None:
     clip = captured.cfg.observations.clip
     fresh = captured.obs_layout.compute(captured.state).clamp(-clip, clip)
     torch.testing.assert_close(obs_c["critic"], fresh)
+
+
+@pytest.mark.gpu
+def test_the_rollout_step_and_its_bookkeeping_never_wait_for_the_gpu() -> None:
+    from hiercpg.rl.config import TrainCfg
+    from hiercpg.rl.logger import DeviceLogger
+
+    env = _deterministic_env(True, "off")
+    logger = DeviceLogger(
+        log_dir=None,
+        cfg=TrainCfg().to_rsl_rl(),
+        env_cfg=env.cfg,
+        num_envs=env.num_envs,
+        is_distributed=False,
+        gpu_world_size=1,
+        gpu_global_rank=0,
+        device="cuda",
+    )
+    logger.writer = object()  # rank 0: the bookkeeping runs
+    actions = torch.zeros(env.num_envs, 8, device="cuda")
+    for _ in range(3):  # warm-up and capture
+        env.step(actions)
+    torch.cuda.set_sync_debug_mode("error")  # any torch call that waits for the GPU raises
+    try:
+        for _ in range(5):
+            _, rewards, dones, extras = env.step(actions)
+            logger.process_env_step(rewards, dones, extras)
+    finally:
+        torch.cuda.set_sync_debug_mode("default")
