@@ -8,7 +8,8 @@
 #   so a kill keeps what finished) and use the helpers below. Its output goes to $RES/job<N>.log.
 #   A job gets the budget that is left, less 20 s for packing; jobs that no longer fit are skipped.
 # - A warp kernel cache carried as .gpu/warp_cache.tgz is unpacked first (saves ~80 s of compiles), and
-#   the cache is packed back into $OUT/warp_cache.tgz at the end, for the next machine.
+#   the cache is packed back into $OUT/warp_cache.tgz at the end, for the next machine; torch.compile's
+#   cache likewise (.gpu/inductor_cache.tgz -> $OUT/inductor_cache.tgz).
 # - Helpers: newest_model TASK (the newest run's highest model_<N>.pt under logs/TASK/),
 #   keep_run TASK (that run's config, events and newest checkpoint into $RES/run_TASK/, to
 #   carry back with --resume on a fresh machine), keep_runs TASK SUFFIX (the same for every run folder
@@ -42,6 +43,10 @@ keep_runs() {  # keep_runs TASK SUFFIX: every run folder logs/TASK/*SUFFIX, as k
 export -f newest_run newest_model keep_run keep_runs
 
 if [ -f .gpu/warp_cache.tgz ]; then mkdir -p ~/.cache/warp && tar xzf .gpu/warp_cache.tgz -C ~/.cache/warp; fi
+# torch.compile's (inductor's) kernel cache, for the compiled env step: kept beside warp's the same way.
+export TORCHINDUCTOR_CACHE_DIR=~/.cache/torchinductor
+mkdir -p "$TORCHINDUCTOR_CACHE_DIR"
+if [ -f .gpu/inductor_cache.tgz ]; then tar xzf .gpu/inductor_cache.tgz -C "$TORCHINDUCTOR_CACHE_DIR"; fi
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$RES/gpu.txt"
 i=0
 for job in "$@"; do
@@ -55,4 +60,5 @@ for job in "$@"; do
   pack
 done
 tar czf "$OUT/warp_cache.tgz" -C ~/.cache/warp . 2>/dev/null
+tar czf "$OUT/inductor_cache.tgz" -C "$TORCHINDUCTOR_CACHE_DIR" . 2>/dev/null
 echo "finished at ${SECONDS}s"
