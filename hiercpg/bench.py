@@ -14,8 +14,8 @@ Rows, for each num_envs (same compiled robot model, same device):
                "compiled" (torch.compile'd blocks, then captured).
   train        rsl_rl PPO iterations (rollout + update), counted in policy steps, with the collection and
                learning seconds per iteration.
-  cold         (with --cold_start) seconds from launching train.py to its first finished iteration with an
-               empty warp kernel cache
+  cold         (with --cold_start) seconds from launching train.py to its first finished iteration with
+               empty kernel caches (warp's and torch.compile's)
 Physics steps/s = policy steps/s x decimation.
 """
 
@@ -146,7 +146,8 @@ def bench_train(env, train_cfg, task: str, iterations: int) -> dict:
 def bench_cold_start(task: str, num_envs: int, device: str) -> dict:
     """Launch train.py for one iteration with an empty kernel cache; time until it exits."""
     with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as logs:
-        env = dict(os.environ, WARP_CACHE_PATH=cache, PYTHONUNBUFFERED="1")
+        # Both kernel caches empty: warp's and torch.compile's (used when the task compiles its env step).
+        env = dict(os.environ, WARP_CACHE_PATH=cache, TORCHINDUCTOR_CACHE_DIR=cache, PYTHONUNBUFFERED="1")
         cmd = [
             sys.executable,
             str(ROOT_DIR / "train.py"),
