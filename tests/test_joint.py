@@ -73,3 +73,12 @@ def test_the_joint_actor_splits_back_into_two_plain_actors(tmp_path: Path) -> No
         spinal, descending = joint.split(obs, TrainCfg())
         assert type(spinal) is MLPModel and type(descending) is MLPModel
         assert torch.allclose(torch.cat([spinal(obs), descending(obs)], dim=1), joint(obs), atol=1e-6)
+
+
+def test_the_pull_reads_the_anchor_the_module_holds_now(tmp_path: Path) -> None:
+    # .to(device) replaces buffers with new tensors; the hook must use those, not the ones it was made with.
+    joint, _, _, obs = _joint(tmp_path, anchor=0.5)
+    joint.spinal_anchor_0_weight = joint.spinal_anchor_0_weight + 0.2  # a replaced buffer, as .to() makes
+    (0.0 * joint(obs).sum()).backward()
+    first = joint.mlp.spinal[0].weight
+    assert torch.allclose(first.grad, torch.full_like(first, -0.5 * 0.2), atol=1e-6)

@@ -65,12 +65,12 @@ class JointActor(MLPModel):
         self.mlp = TwoHeads(spinal, descending, spinal_columns)
         self._load_heads(spinal_checkpoint, descending_checkpoint)
         self.spinal_normalizer.eval()  # phase 1's statistics, kept: the head they belong to is anchored
-        for name, param in spinal.named_parameters():
-            self.register_buffer(f"spinal_anchor_{name.replace('.', '_')}", param.detach().clone())
         self.anchor = anchor
         for name, param in spinal.named_parameters():
-            reference = getattr(self, f"spinal_anchor_{name.replace('.', '_')}")
-            param.register_hook(lambda grad, p=param, ref=reference: grad + self.anchor * (p.detach() - ref))
+            buffer = f"spinal_anchor_{name.replace('.', '_')}"
+            self.register_buffer(buffer, param.detach().clone())
+            # The buffer is looked up when the hook runs: .to(device) replaces buffers (parameters stay).
+            param.register_hook(lambda grad, p=param, b=buffer: grad + self.anchor * (p.detach() - getattr(self, b)))
 
     def _load_heads(self, spinal_checkpoint: str, descending_checkpoint: str) -> None:
         """Weights, normalisers and action stds of both actors (checked sizes; std types must match)."""
