@@ -115,3 +115,18 @@ def test_the_rollout_step_and_its_bookkeeping_never_wait_for_the_gpu() -> None:
             logger.process_env_step(rewards, dones, extras)
     finally:
         torch.cuda.set_sync_debug_mode("default")
+
+
+def test_a_block_whose_compile_fails_warns_and_runs_uncompiled(capsys) -> None:
+    def broken_backend(graph_module, example_inputs):
+        raise RuntimeError("no C++ compiler here")
+
+    counter = torch.zeros(2)
+
+    def work() -> torch.Tensor:
+        counter.add_(1.0)
+        return counter * 2.0
+
+    graph = TorchGraph(work, enabled=False, compile=True, backend=broken_backend)
+    assert graph().tolist() == [2.0, 2.0] and graph().tolist() == [4.0, 4.0]  # the work done once per call
+    assert "torch.compile of work failed, running it uncompiled" in capsys.readouterr().out

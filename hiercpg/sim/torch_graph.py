@@ -23,9 +23,10 @@ import torch
 class TorchGraph:
     """`fn()` run eagerly once, then captured into a CUDA graph and replayed (eager throughout on a CPU)."""
 
-    def __init__(self, fn: Callable[[], Any], enabled: bool, compile: bool = False) -> None:
+    def __init__(self, fn: Callable[[], Any], enabled: bool, compile: bool = False, backend: Any = "inductor") -> None:
         self.name = getattr(fn, "__name__", "a step block")
-        self.fn = torch.compile(fn, dynamic=False) if compile else fn
+        self._eager = fn
+        self.fn = torch.compile(fn, dynamic=False, backend=backend) if compile else fn
         self.enabled = enabled
         self._warm = False
         self._graph: torch.cuda.CUDAGraph | None = None
@@ -43,8 +44,10 @@ class TorchGraph:
         if self._graph is not None:
             self._graph.replay()
             return self._outputs
-        if not self.enabled or not self._warm:
+        if not self._warm:
             self._warm = True
+            return self._first_call()
+        if not self.enabled:
             return self.fn()
         graph = torch.cuda.CUDAGraph()
         gc.disable()  # a finalizer freeing tensors during capture would corrupt the graph's pool
@@ -60,3 +63,16 @@ class TorchGraph:
         self._graph, self._outputs = graph, outputs
         graph.replay()  # the capture only recorded the work; this call still has to do it
         return outputs
+
+    def _first_call(self) -> Any:
+        """Run fn once; if compiling it fails (no compiler, an unsupported op), warn and stay eager. The
+        compiler fails before the function's work runs, so the eager call does that work once."""
+        if self.fn is self._eager:
+            return self.fn()
+        try:
+            return self.fn()
+        except torch._dynamo.exc.BackendCompilerFailed as error:
+            reason = str(error).strip().splitlines()[0][:200]
+            print(f"hiercpg: warning: torch.compile of {self.name} failed, running it uncompiled ({reason})")
+            self.fn = self._eager
+            return self.fn()
