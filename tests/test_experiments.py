@@ -185,6 +185,23 @@ def test_delay_compare_runs_both_policies_through_the_same_grid(
     assert {p.name for p in out.iterdir()} >= {"delays.png", "delays_compare.png", "delays_difference.png"}
 
 
+def test_rhythm_command_reports_the_cpg_frequency_per_terrain_for_both_policies(
+    random_policies: tuple[Path, Path], tmp_path: Path
+) -> None:
+    from hiercpg.cpg import CpgCfg
+
+    result = run_experiment(
+        "rhythm", random_policies, tmp_path / "out", "--terrains", "flat", "--trials", "2",
+        "--compare", str(random_policies[1]),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-2000:]
+    rows = [json.loads(line) for line in result.stdout.splitlines() if line.startswith("{")]
+    assert [r["source"] for r in rows] == ["policy", "compare"]
+    low, high = CpgCfg().frequency_range_hz
+    assert all(low - 1e-3 <= r["frequency_hz"] <= high + 1e-3 and r["amplitude"] > 0 for r in rows)
+    assert (tmp_path / "out" / "rhythm.csv").is_file()
+
+
 def test_the_difference_is_taken_cell_by_cell() -> None:
     from hiercpg.experiments.delays import difference_rows
 

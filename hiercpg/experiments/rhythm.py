@@ -1,0 +1,105 @@
+"""Does the spinal rhythm survive? CPG frequency and amplitude per terrain, for one or two hierarchies.
+
+    python -m hiercpg.experiments.rhythm [--task a1_joint] [--checkpoint FILE] [--trials 5] [--vx 0.9]
+        [--compare <second policy> [--compare_task a1_descending_climb]] [--device D] [--json] [--out DIR]
+
+Phase 3 (a1_joint) lets the spinal policy change; this puts a policy on the six terrains of the delay
+experiment (hiercpg.experiments.delays.TERRAINS) and reports, per terrain, the mean CPG frequency nu / 2 pi
+[Hz] and amplitude r of the robots while they walk (until each reaches the end or falls), their spread
+over robots, and the success share. With --compare the second policy runs the same terrains (e.g. the
+frozen climbing pair against the jointly fine-tuned one). Writes rhythm.csv.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from hiercpg.cli import UsageError, fail, positive_int, print_row
+from hiercpg.experiments.common import (
+    PolicySource,
+    course_env_cfg,
+    descending_policy,
+    experiment_parser,
+    outcome,
+    parse_experiment_args,
+    policy_source,
+    source_env,
+    walk_course,
+    write_csv,
+)
+from hiercpg.experiments.delays import TERRAINS, course
+from hiercpg.rl.checkpoints import CheckpointError
+
+
+def run_terrain(terrain: str, source: PolicySource, vx: float, trials: int, device: str) -> dict:
+    """The rhythm of `trials` robots of one policy on one terrain."""
+    cfg = course_env_cfg(course(terrain), source.env_cfg)
+    course_end = cfg.terrain.course_end
+    duration = course_end / vx * 1.5 + 3.0
+    env = source_env(source, cfg, trials, vx, duration, device)
+    policy = descending_policy(env, source, device)
+    frequency_sum = torch.zeros(trials, device=device)
+    amplitude_sum = torch.zeros(trials, device=device)
+    walking_steps = torch.zeros(trials, device=device)
+
+    def record(step: int, reached: torch.Tensor, fell: torch.Tensor) -> None:
+        walking = (~reached & ~fell).float()
+        frequency_sum.add_(env.cpg.nu.mean(dim=1) / (2.0 * math.pi) * walking)
+        amplitude_sum.add_(env.cpg.r.mean(dim=1) * walking)
+        walking_steps.add_(walking)
+
+    reached, fell = walk_course(env, policy, duration, course_end, record)
+    steps = walking_steps.clamp(min=1.0)
+    frequency, amplitude = frequency_sum / steps, amplitude_sum / steps
+    return {
+        "terrain": terrain,
+        "frequency_hz": round(frequency.mean().item(), 3),
+        "frequency_spread_hz": round(frequency.std().item(), 3) if trials > 1 else 0.0,
+        "amplitude": round(amplitude.mean().item(), 3),
+        "success": round(outcome(reached, fell).float().mean().item(), 3),
+        "trials": trials,
+    }
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    parser = experiment_parser("python -m hiercpg.experiments.rhythm", __doc__)
+    parser.add_argument("--terrains", nargs="+", default=list(TERRAINS), choices=list(TERRAINS), help="terrains")
+    parser.add_argument("--trials", type=positive_int, default=5, help="robots per terrain")
+    parser.add_argument("--vx", type=float, default=0.9, help="commanded speed [m/s]")
+    parser.add_argument("--compare", metavar="CHECKPOINT", help="a second policy through the same terrains")
+    parser.add_argument("--compare_task", help="the second policy's task (default: --task)")
+    args = parse_experiment_args(parser, argv, "rhythm")
+    if args.compare_task and not args.compare:
+        fail("--compare_task needs --compare CHECKPOINT")
+    sources = {"policy": args.policy}
+    if args.compare:
+        sources["compare"] = policy_source(args, args.compare_task or args.task, args.compare, None)
+    from hiercpg.sim import resolve_device
+
+    rows = []
+    try:
+        device = resolve_device(args.device)
+        for terrain in args.terrains:
+            for name, source in sources.items():
+                row = {
+                    "source": name,
+                    "task": source.task.name,
+                    **run_terrain(terrain, source, args.vx, args.trials, device),
+                }
+                rows.append(row)
+                print_row(
+                    row,
+                    args.json,
+                    f"{name:8s} {terrain:14s} CPG {row['frequency_hz']:.2f} Hz (+-{row['frequency_spread_hz']:.2f}), "
+                    f"r {row['amplitude']:.2f}, success share {row['success']:.1f} ({args.trials} robots)",
+                )
+    except (UsageError, CheckpointError, ValueError) as error:
+        fail(str(error))
+    write_csv(args.out / "rhythm.csv", rows)
+    return rows
+
+
+if __name__ == "__main__":
+    main()
