@@ -103,15 +103,8 @@ def _time_steps(step, steps: int, device: str) -> float:
 
 def bench_env(env, steps: int) -> dict:
     """env.step with uniform random actions."""
-    actions = torch.rand(env.num_envs, env.num_actions, device=env.device) * 8.0 - 4.0
-    for _ in range(20):
-        env.step(actions)
-    _sync(env.device)
-    start = time.perf_counter()
-    for _ in range(steps):
-        env.step(actions.uniform_(-4.0, 4.0))
-    _sync(env.device)
-    seconds = time.perf_counter() - start
+    actions = torch.empty(env.num_envs, env.num_actions, device=env.device)
+    seconds = _time_steps(lambda: env.step(actions.uniform_(-4.0, 4.0)), steps, env.device)
     return _row(
         "env", env, steps * env.num_envs / seconds, contacts=env.sim.contacts_per_world(), graph=env.sim.uses_graph
     )

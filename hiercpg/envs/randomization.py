@@ -120,8 +120,7 @@ class DomainRandomizer:
             self._write("body_inertia", self.nominal["body_inertia"] * body_scale.unsqueeze(-1), mask)
         if "body_ipos" in self.fields:
             ipos = self.nominal["body_ipos"].expand(n, -1, -1).clone()
-            offset = c.trunk_com_offset
-            ipos[:, self._trunk] += offset * (2.0 * torch.rand(n, 3, device=self.device) - 1.0)
+            ipos[:, self._trunk] += self._uniform((-c.trunk_com_offset, c.trunk_com_offset), 3)
             self._write("body_ipos", ipos, mask)
         if "geom_friction" in self.fields:
             friction = self.nominal["geom_friction"].expand(n, -1, -1).clone()
@@ -142,5 +141,5 @@ class DomainRandomizer:
         if not self._push_steps:
             return
         due = (episode_length % self._push_steps == 0) & (episode_length > 0)
-        kick = self.cfg.push_velocity * (2.0 * torch.rand(self.num_envs, 2, device=self.device) - 1.0)
+        kick = self._uniform((-self.cfg.push_velocity, self.cfg.push_velocity), 2)
         base_lin_vel_w[:, :2] += torch.where(due.unsqueeze(1), kick, 0.0)

@@ -88,6 +88,27 @@ def policy_source(args, task_name: str, checkpoint: str | None, spinal_checkpoin
     return PolicySource(task, env_cfg, checkpoint or str(committed_policy(task.name)), spinal_checkpoint)
 
 
+def add_compare_args(parser: ArgumentParser, what: str) -> None:
+    """--compare CHECKPOINT [--compare_task] [--compare_spinal_checkpoint]: a second hierarchy run through the
+    same experiment (what: what the comparison adds, for the help)."""
+    parser.add_argument("--compare", metavar="CHECKPOINT", help=f"a second descending policy; {what}")
+    parser.add_argument("--compare_task", help="the second policy's task (default: --task)")
+    parser.add_argument("--compare_spinal_checkpoint", help="the second policy's spinal actor (default: committed)")
+
+
+def policy_sources(args) -> dict[str, PolicySource]:
+    """{"policy": args.policy} and, with --compare, {"compare": the second hierarchy}."""
+    from hiercpg.cli import fail
+
+    if (args.compare_task or args.compare_spinal_checkpoint) and not args.compare:
+        fail("--compare_task and --compare_spinal_checkpoint need --compare CHECKPOINT")
+    sources = {"policy": args.policy}
+    if args.compare:
+        task = args.compare_task or args.task
+        sources["compare"] = policy_source(args, task, args.compare, args.compare_spinal_checkpoint)
+    return sources
+
+
 def course_env_cfg(columns: np.ndarray, base: DescendingEnvCfg) -> DescendingEnvCfg:
     """The descending env of a task's config (base) on one fixed course for every env."""
     terrain = CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)

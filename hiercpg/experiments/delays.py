@@ -24,12 +24,13 @@ from hiercpg.cli import UsageError, fail, positive_int, print_row
 from hiercpg.delays import delay_columns
 from hiercpg.experiments.common import (
     PolicySource,
+    add_compare_args,
     course_env_cfg,
     descending_policy,
     experiment_parser,
     outcome,
     parse_experiment_args,
-    policy_source,
+    policy_sources,
     save_figure,
     source_env,
     walk_course,
@@ -169,21 +170,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--terrains", nargs="+", default=list(TERRAINS), choices=list(TERRAINS), help="terrains")
     parser.add_argument("--trials", type=positive_int, default=5, help="robots per cell")
     parser.add_argument("--vx", type=float, default=0.9, help="commanded speed [m/s]")
-    parser.add_argument(
-        "--compare",
-        metavar="CHECKPOINT",
-        help="a second descending policy run through the same grid; adds delays_difference.png (first - second)",
-    )
-    parser.add_argument("--compare_task", help="the second policy's task (default: --task)")
-    parser.add_argument("--compare_spinal_checkpoint", help="the second policy's spinal actor (default: committed)")
+    add_compare_args(parser, "run through the same grid; adds delays_difference.png (first - second)")
     args = parse_experiment_args(parser, argv, "delays")
-    if args.compare_task and not args.compare:
-        fail("--compare_task needs --compare CHECKPOINT")
-    sources = {"policy": args.policy}
-    if args.compare:
-        sources["compare"] = policy_source(
-            args, args.compare_task or args.task, args.compare, args.compare_spinal_checkpoint
-        )
+    sources = policy_sources(args)
     if any(d <= 0 or d % 10 for d in args.delays_ms):
         fail("--delays_ms must be positive multiples of the 10 ms policy step")
     from hiercpg.sim import resolve_device

@@ -19,12 +19,13 @@ import torch
 from hiercpg.cli import UsageError, fail, positive_int, print_row
 from hiercpg.experiments.common import (
     PolicySource,
+    add_compare_args,
     course_env_cfg,
     descending_policy,
     experiment_parser,
     outcome,
     parse_experiment_args,
-    policy_source,
+    policy_sources,
     source_env,
     walk_course,
     write_csv,
@@ -68,14 +69,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--terrains", nargs="+", default=list(TERRAINS), choices=list(TERRAINS), help="terrains")
     parser.add_argument("--trials", type=positive_int, default=5, help="robots per terrain")
     parser.add_argument("--vx", type=float, default=0.9, help="commanded speed [m/s]")
-    parser.add_argument("--compare", metavar="CHECKPOINT", help="a second policy through the same terrains")
-    parser.add_argument("--compare_task", help="the second policy's task (default: --task)")
+    add_compare_args(parser, "run through the same terrains")
     args = parse_experiment_args(parser, argv, "rhythm")
-    if args.compare_task and not args.compare:
-        fail("--compare_task needs --compare CHECKPOINT")
-    sources = {"policy": args.policy}
-    if args.compare:
-        sources["compare"] = policy_source(args, args.compare_task or args.task, args.compare, None)
+    sources = policy_sources(args)
     from hiercpg.sim import resolve_device
 
     rows = []

@@ -28,6 +28,11 @@ from hiercpg.rl.config import TrainCfg
 SPINAL_ACTIONS = 8
 
 
+def _anchor_name(param_name: str) -> str:
+    """The buffer holding a spinal-head parameter's phase-1 value (buffer names take no dots)."""
+    return f"spinal_anchor_{param_name.replace('.', '_')}"
+
+
 class TwoHeads(nn.Module):
     """cat(spinal(latent[:, :k]), descending(latent[:, k:])): the means of the 16 actions."""
 
@@ -57,6 +62,7 @@ class JointActor(MLPModel):
         obs_normalization: bool = True,
         distribution_cfg: dict | None = None,
     ) -> None:
+        # Normalisation always on (obs_normalization is rsl_rl's argument): both heads come with normalisers.
         super().__init__(obs, obs_groups, obs_set, output_dim, hidden_dims, activation, True, distribution_cfg)
         spinal_columns = obs["spinal"].shape[-1]
         self.spinal_normalizer = type(self.obs_normalizer)(spinal_columns)
@@ -67,14 +73,14 @@ class JointActor(MLPModel):
         self.spinal_normalizer.eval()  # phase 1's statistics, kept: the head they belong to is anchored
         self.anchor = anchor
         for name, param in spinal.named_parameters():
-            buffer = f"spinal_anchor_{name.replace('.', '_')}"
+            buffer = _anchor_name(name)
             self.register_buffer(buffer, param.detach().clone())
             # The buffer is looked up when the hook runs: .to(device) replaces buffers (parameters stay).
             param.register_hook(lambda grad, p=param, b=buffer: grad + self.anchor * (p.detach() - getattr(self, b)))
 
     def _load_heads(self, spinal_checkpoint: str, descending_checkpoint: str) -> None:
         """Weights, normalisers and action stds of both actors (checked sizes; std types must match)."""
-        std_name = "std_param" if hasattr(self.distribution, "std_param") else "log_std_param"
+        std_name = self._std_name()
         stds = []
         for path, head, normalizer in (
             (spinal_checkpoint, self.mlp.spinal, self.spinal_normalizer),
@@ -96,13 +102,14 @@ class JointActor(MLPModel):
         spinal = self.spinal_normalizer(full[..., : self.mlp.spinal_columns])
         return torch.cat([spinal, self.obs_normalizer(full)], dim=-1)
 
-    def _get_latent_dim(self) -> int:
-        return self.obs_dim  # the MLP built by MLPModel.__init__ is replaced by TwoHeads
+    def _std_name(self) -> str:
+        """The distribution's std parameter: "std_param" (scalar std type) or "log_std_param"."""
+        return "std_param" if self.distribution.std_type == "scalar" else "log_std_param"
 
     def spinal_drift(self) -> torch.Tensor:
         """|w - w_1| over the spinal head's weights: how far the trust region let the gait move."""
         squares = [
-            (param.detach() - getattr(self, f"spinal_anchor_{name.replace('.', '_')}")).square().sum()
+            (param.detach() - getattr(self, _anchor_name(name))).square().sum()
             for name, param in self.mlp.spinal.named_parameters()
         ]
         return torch.stack(squares).sum().sqrt()
@@ -111,7 +118,7 @@ class JointActor(MLPModel):
         """The spinal and the descending actor this one is made of (for export, sim2sim and play of either)."""
         from hiercpg.rl.policy import make_actor
 
-        std_name = "std_param" if hasattr(self.distribution, "std_param") else "log_std_param"
+        std_name = self._std_name()
         std = getattr(self.distribution, std_name).detach()
         actors = []
         for group, head, normalizer, stds in (
