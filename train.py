@@ -14,7 +14,13 @@ from pathlib import Path  # noqa: E402
 
 from hiercpg import LOGS_DIR  # noqa: E402
 from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail, positive_int  # noqa: E402
-from hiercpg.rl.checkpoints import CheckpointError, check_compatible, checkpoint_from_flags, load_safe  # noqa: E402
+from hiercpg.rl.checkpoints import (  # noqa: E402
+    CheckpointError,
+    check_compatible,
+    checkpoint_from_flags,
+    critic_state,
+    load_safe,
+)
 
 
 def main(argv: list[str] | None = None) -> Path | None:
@@ -28,6 +34,10 @@ def main(argv: list[str] | None = None) -> Path | None:
         "--randomize_delay_ms",
         type=int,
         help="train with sensor delays: every episode delays IMU, joints and height map by 0..this many ms",
+    )
+    parser.add_argument(
+        "--critic_checkpoint",
+        help="start the critic from this model_<N>.pt of another run (e.g. a1_joint from its phase-2 run)",
     )
     parser.add_argument(
         "--compile_env_step",
@@ -88,6 +98,8 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         experiment_name=args.experiment_name or train_cfg.experiment_name,
     )
     log_root = Path(args.log_root) / train_cfg.experiment_name
+    if args.critic_checkpoint and args.resume:
+        raise UsageError("--critic_checkpoint starts a new run; a resumed run brings its own critic")
     resume_path = checkpoint_from_flags(log_root, args.load_run, args.checkpoint) if args.resume else None
 
     torch.manual_seed(rank.seed)
@@ -101,6 +113,8 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     env = task.env_class(env_cfg, device)
     if resume_path is not None:  # validate before anything is written
         check_compatible(load_safe(resume_path), resume_path, task.name, env.num_obs, env.num_actions)
+    if args.critic_checkpoint:
+        critic_state(args.critic_checkpoint)
     run_dir = new_run_dir(log_root, args.run_name) if rank.is_main else None  # only rank 0 writes
     if run_dir is not None:
         dump_config(run_dir, task=task.name, env=env_cfg, train=train_cfg, device=device, world_size=rank.world_size)
@@ -122,6 +136,9 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if resume_path is not None:
         runner.load(str(resume_path))
         print(f"hiercpg: resumed from {resume_path} at iteration {runner.current_learning_iteration}", flush=True)
+    elif args.critic_checkpoint:
+        runner.load_critic(args.critic_checkpoint)
+        print(f"hiercpg: critic started from {args.critic_checkpoint}", flush=True)
     if run_dir is not None:
         print(
             f"hiercpg: logging to {run_dir} ({time.time() - started:.1f} s after launch, "

@@ -68,6 +68,34 @@ def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.
     assert (runs[-1] / "model_2.pt").exists() and not (runs[0] / "model_2.pt").exists()
 
 
+def test_critic_checkpoint_starts_the_value_function_from_another_run(
+    first_run: tuple[Path, subprocess.CompletedProcess], tmp_path: Path
+) -> None:
+    root, _ = first_run
+    (first,) = sorted((root / "a1_spinal").iterdir())[:1]
+    source = first / "model_1.pt"
+    result = run_train(
+        *("--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--log_root", str(tmp_path)),
+        *("--critic_checkpoint", str(source)),
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert f"critic started from {source}" in result.stdout
+
+    def count(path: Path) -> float:
+        return float(torch.load(path, weights_only=True)["critic_state_dict"]["obs_normalizer.count"])
+
+    # The normaliser went on counting from the source's samples: one iteration of 8 envs x 24 steps more.
+    (warm,) = (tmp_path / "a1_spinal").glob("*/model_0.pt")
+    assert count(warm) == count(source) + 8 * 24
+
+
+def test_critic_checkpoint_without_a_critic_is_one_line(tmp_path: Path) -> None:
+    actor_only = ROOT_DIR / "resources" / "policies" / "a1_spinal.pt"
+    result = run_train("--critic_checkpoint", str(actor_only), "--device", "cpu", "--log_root", str(tmp_path))
+    assert result.returncode == 2 and "holds no critic" in result.stderr and "Traceback" not in result.stderr
+    assert not tmp_path.exists() or not any(tmp_path.iterdir())  # refused before a run folder was made
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -84,6 +112,7 @@ def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.
         (["--task", "a1_descending", "--spinal_checkpoint", "/nonexistent/a1_spinal.pt"], "does not exist"),
         (["--spinal_checkpoint", "x.pt"], "applies to hierarchical tasks"),
         (["--randomize_delay_ms", "25"], "positive multiple of 10 ms (got 25)"),
+        (["--resume", "--critic_checkpoint", "x.pt"], "a resumed run brings its own critic"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path: Path, args: list[str], message: str) -> None:

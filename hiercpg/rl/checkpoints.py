@@ -92,6 +92,14 @@ def check_contract(data: dict, path: str | Path, contract: dict | None) -> None:
         )
 
 
+def critic_state(path: str | Path, map_location: str = "cpu") -> dict[str, torch.Tensor]:
+    """The critic's state dict in a training checkpoint (exported actor files hold none)."""
+    state = load_safe(path, map_location=map_location).get("critic_state_dict")
+    if state is None:
+        raise CheckpointError(f"'{path}' holds no critic (an exported actor file?); give a model_<N>.pt")
+    return state
+
+
 def checkpoint_from_flags(log_root: Path, load_run: str | None, checkpoint: str | None) -> Path:
     """legged_gym's --load_run/--checkpoint: a checkpoint path as is, else a model number in a run folder."""
     if checkpoint and not checkpoint.lstrip("-").isdigit():

@@ -13,7 +13,14 @@ from typing import TYPE_CHECKING
 import torch
 from rsl_rl.runners import OnPolicyRunner
 
-from hiercpg.rl.checkpoints import check_compatible, check_contract, load_safe, save_atomic
+from hiercpg.rl.checkpoints import (
+    CheckpointError,
+    check_compatible,
+    check_contract,
+    critic_state,
+    load_safe,
+    save_atomic,
+)
 from hiercpg.rl.logger import DeviceLogger
 
 if TYPE_CHECKING:  # hiercpg.rl needs no env module at run time (envs import rl, not the other way round)
@@ -110,6 +117,15 @@ class Runner(OnPolicyRunner):
         if data.get("env_state"):
             self.env.load_training_state(data["env_state"])
         return data.get("infos") or {}
+
+    def load_critic(self, path: str) -> None:
+        """Start the value function (weights and observation normaliser) from another run's checkpoint,
+        e.g. phase 3 from its phase-2 run, so the first updates do not rest on a random baseline."""
+        state = critic_state(path, map_location=self.device)
+        own = self.alg.critic.state_dict()
+        if {k: v.shape for k, v in state.items()} != {k: v.shape for k, v in own.items()}:
+            raise CheckpointError(f"the critic in '{path}' has other layer sizes than this task's critic")
+        self.alg.critic.load_state_dict(state)
 
 
 def new_run_dir(log_root: Path, run_name: str = "") -> Path:
