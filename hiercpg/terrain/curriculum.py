@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 import torch
 
+from hiercpg.terrain import kernels
 from hiercpg.terrain.courses import TERRAIN_TYPES, CourseCfg, make_course_bank
 
 PARKED_Z = -100.0
@@ -75,11 +76,17 @@ class CurriculumTerrain:
         else:
             bank = make_course_bank(cfg.courses, cfg.num_levels, cfg.variants, cfg.seed)
         self.bank = torch.from_numpy(bank).to(device)  # (types, levels, variants, C, 3)
+        self._bank_flat = self.bank.flatten(0, 2).contiguous()  # (types * levels * variants, C, 3)
         num_types, num_levels, num_variants = bank.shape[:3]
         self.types = torch.arange(num_envs, device=device) % num_types
         self.levels = torch.randint(0, min(cfg.max_init_level, num_levels - 1) + 1, (num_envs,), device=device)
         self.variants = torch.randint(0, num_variants, (num_envs,), device=device)
-        self.columns = self._courses_of(self.types, self.levels, self.variants)
+        self.course_ids = torch.zeros(num_envs, dtype=torch.int32, device=device)
+        """Each env's course: its row in the flattened bank, (type, level, variant) in one index."""
+        self._refresh_courses()
+        c = cfg
+        self._height_geometry = [c.courses.column_length, c.half_width, c.pit_depth]
+        self._box_geometry = [c.courses.column_length, c.window_behind, c.half_width, c.box_half_height, PARKED_Z]
         self.env_origins_w = torch.zeros(num_envs, 3, device=device)
         self.env_origins_w[:, 0] = 0.5
         self._box_ids: torch.Tensor | None = None
@@ -109,56 +116,37 @@ class CurriculumTerrain:
             mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_GEOM, f"terrain_box_{k}")
             for k in range(2 * self.cfg.window_columns)
         ]
-        self._box_ids = torch.tensor(ids, device=self.device)
+        self._box_ids = torch.tensor(ids, dtype=torch.int32, device=self.device)
         self._geom_xpos = geom_xpos
 
     # ------------------------------------------------------------------------------ geometry
-    def _courses_of(self, types: torch.Tensor, levels: torch.Tensor, variants: torch.Tensor) -> torch.Tensor:
-        return self.bank[types, levels, variants]
+    def _course_ids_of(self, types: torch.Tensor, levels: torch.Tensor, variants: torch.Tensor) -> torch.Tensor:
+        _, num_levels, num_variants = self.bank.shape[:3]
+        return ((types * num_levels + levels) * num_variants + variants).to(torch.int32)
 
-    def _column_index(self, x: torch.Tensor) -> torch.Tensor:
-        """Index (N, P) of the last column starting at or before x (N, P); -1 before the first."""
-        starts = self.columns[..., 0].contiguous()
-        return torch.searchsorted(starts, x.contiguous(), right=True) - 1
+    @property
+    def columns(self) -> torch.Tensor:
+        """Each env's course (N, C, 3): x start, top of the y >= 0 half, top of the y < 0 half (a copy)."""
+        return self._bank_flat[self.course_ids.long()]
 
     def heights(self, points_xy: torch.Tensor) -> torch.Tensor:
         """Terrain height under world-frame points of each env: (N, P, 2) -> (N, P), or (N, 2) -> (N,).
 
         The top of the column a point falls in, or of the column before it where that one overlaps it and
-        is higher (course stairs with treads other than one column); a pit where no box is.
+        is higher (course stairs with treads other than one column); a pit where no box is. One kernel
+        (hiercpg.terrain.kernels; hiercpg.terrain.reference.course_heights is the same in plain torch).
         """
         single = points_xy.dim() == 2
         points = points_xy.unsqueeze(1) if single else points_xy
-        x, y = points[..., 0], points[..., 1]
-        index = self._column_index(x).clamp(min=0)
-        on_walkway = y.abs() < self.cfg.half_width
-        column, previous = (
-            torch.gather(self.columns, 1, i.unsqueeze(-1).expand(*i.shape, 3))
-            for i in (index, (index - 1).clamp(min=0))
-        )
-
-        def top_where_inside(c: torch.Tensor) -> torch.Tensor:
-            inside = (x >= c[..., 0]) & (x < c[..., 0] + self.cfg.courses.column_length) & on_walkway
-            return torch.where(inside, torch.where(y >= 0.0, c[..., 1], c[..., 2]), -torch.inf)
-
-        heights = torch.maximum(top_where_inside(column), top_where_inside(previous))
-        pit = torch.maximum(column[..., 1], column[..., 2]) - self.cfg.pit_depth
-        heights = torch.where(torch.isfinite(heights), heights, pit)
+        heights = kernels.course_heights(self._bank_flat, self.course_ids, points, self._height_geometry)
         return heights.squeeze(1) if single else heights
 
     def place_boxes(self, base_pos_w: torch.Tensor) -> None:
-        """Move each world's box pool onto the window of its course around its robot (no host sync)."""
-        c = self.cfg
-        first = self._column_index((base_pos_w[:, 0] - c.window_behind).unsqueeze(1)).clamp(min=0)
-        index = (first + torch.arange(c.window_columns, device=self.device)).clamp(max=self.columns.shape[1] - 1)
-        column = torch.gather(self.columns, 1, index.unsqueeze(-1).expand(-1, -1, 3))  # (N, W, 3)
-        valid = torch.isfinite(column[..., 0])
-        cx = torch.where(valid, column[..., 0] + c.courses.column_length / 2, 0.0)
-        left = torch.stack([cx, torch.full_like(cx, c.half_width / 2), column[..., 1] - c.box_half_height], dim=-1)
-        right = torch.stack([cx, torch.full_like(cx, -c.half_width / 2), column[..., 2] - c.box_half_height], dim=-1)
-        boxes = torch.cat([left, right], dim=1)  # (N, 2W, 3)
-        boxes[..., 2] = torch.where(torch.cat([valid, valid], dim=1), boxes[..., 2], PARKED_Z)
-        self._geom_xpos[:, self._box_ids] = boxes
+        """Move each world's box pool onto the window of its course around its robot (one kernel, no host
+        sync; hiercpg.terrain.reference.box_positions is the same in plain torch)."""
+        kernels.place_boxes(
+            self._bank_flat, self.course_ids, base_pos_w, self._box_ids, self._geom_xpos, self._box_geometry
+        )
 
     # ----------------------------------------------------------------------------- curriculum
     def reset(
@@ -175,9 +163,7 @@ class CurriculumTerrain:
             self.levels[:] = torch.where(mask, level, self.levels)
         variants = torch.randint_like(self.variants, 0, self.bank.shape[2])
         self.variants[:] = torch.where(mask, variants, self.variants)
-        self.columns[:] = torch.where(
-            mask.view(-1, 1, 1), self._courses_of(self.types, self.levels, self.variants), self.columns
-        )
+        self._refresh_courses()  # an index per env: the envs not in mask keep their (type, level, variant)
 
     def training_state(self) -> dict[str, torch.Tensor]:
         """The curriculum's progress: each env's type and level."""
@@ -196,7 +182,7 @@ class CurriculumTerrain:
                     draw = torch.randint(0, saved.numel(), (int(mine.sum()),), device=self.device)
                     self.levels[mine] = saved[draw]
         self.levels.clamp_(0, self.cfg.num_levels - 1)
-        self._refresh_columns()
+        self._refresh_courses()
 
     def pin(self, kind: str, level: int) -> None:
         """Put every env on one terrain type and level (play, inspection); the curriculum then moves them."""
@@ -206,11 +192,11 @@ class CurriculumTerrain:
             raise ValueError(f"level must be in 0..{self.cfg.num_levels - 1} (got {level})")
         self.types.fill_(TERRAIN_TYPES.index(kind))
         self.levels.fill_(level)
-        self._refresh_columns()
+        self._refresh_courses()
 
-    def _refresh_columns(self) -> None:
-        """Every env's course columns from its (type, level, variant)."""
-        self.columns[:] = self._courses_of(self.types, self.levels, self.variants)
+    def _refresh_courses(self) -> None:
+        """Every env's course from its (type, level, variant)."""
+        self.course_ids[:] = self._course_ids_of(self.types, self.levels, self.variants)
 
     def describe(self, env: int) -> str:
         """A short label of one env's terrain (videos)."""

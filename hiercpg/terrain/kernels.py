@@ -1,0 +1,158 @@
+"""The curriculum terrain's per-step work as two warp kernels, wrapped as torch custom ops.
+
+`course_heights` (the height map, the fall test and the reset height) and `place_boxes` (the box pool
+under each robot) used to be ~100 and ~20 small torch ops per call. Here each is one kernel launch that
+reads its env's course straight out of the course bank by course id, so nothing per env is copied when a
+course changes. As torch custom ops they run eagerly, inside the env's captured CUDA graphs (warp
+launches on torch's current stream) and inside torch.compile'd blocks (opaque ops, no graph break).
+
+hiercpg.terrain.reference holds the same two computations in plain torch: the readable definition the
+kernels are tested against.
+"""
+
+from __future__ import annotations
+
+import torch
+import warp as wp
+
+_BIG = 1.0e30
+
+
+@wp.func
+def _top_inside(
+    bank: wp.array3d(dtype=float), course: int, column: int, x: float, y: float, length: float, half_width: float
+) -> float:
+    """The column's top under (x, y) (its y >= 0 or y < 0 half), or -_BIG where the point is not on it."""
+    start = bank[course, column, 0]
+    if x >= start and x < start + length and wp.abs(y) < half_width:
+        if y >= 0.0:
+            return bank[course, column, 1]
+        return bank[course, column, 2]
+    return -_BIG
+
+
+@wp.func
+def _column_at(bank: wp.array3d(dtype=float), course: int, x: float) -> int:
+    """Index of the last column starting at or before x (binary search; starts ascend, padding is +inf);
+    -1 before the first."""
+    lo = int(0)  # noqa: RUF046, UP018 (warp: a dynamic variable, reassigned in the loop)
+    hi = bank.shape[1]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if bank[course, mid, 0] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo - 1
+
+
+@wp.kernel
+def _course_heights_kernel(
+    bank: wp.array3d(dtype=float),
+    course_ids: wp.array(dtype=wp.int32),
+    points: wp.array3d(dtype=float),
+    length: float,
+    half_width: float,
+    pit_depth: float,
+    heights: wp.array2d(dtype=float),
+):
+    env, p = wp.tid()
+    course = course_ids[env]
+    x = points[env, p, 0]
+    y = points[env, p, 1]
+    column = wp.max(_column_at(bank, course, x), 0)
+    previous = wp.max(column - 1, 0)
+    # A stair tread other than one column long overlaps its neighbour: the higher box is the ground.
+    top = wp.max(
+        _top_inside(bank, course, column, x, y, length, half_width),
+        _top_inside(bank, course, previous, x, y, length, half_width),
+    )
+    if top <= -_BIG:
+        top = wp.max(bank[course, column, 1], bank[course, column, 2]) - pit_depth
+    heights[env, p] = top
+
+
+@wp.kernel
+def _place_boxes_kernel(
+    bank: wp.array3d(dtype=float),
+    course_ids: wp.array(dtype=wp.int32),
+    base_pos_w: wp.array2d(dtype=float),
+    box_ids: wp.array(dtype=wp.int32),
+    length: float,
+    window_behind: float,
+    half_width: float,
+    box_half_height: float,
+    parked_z: float,
+    geom_xpos: wp.array3d(dtype=float),
+):
+    env, slot = wp.tid()
+    window = box_ids.shape[0] // 2
+    course = course_ids[env]
+    first = wp.max(_column_at(bank, course, base_pos_w[env, 0] - window_behind), 0)
+    column = wp.min(first + slot, bank.shape[1] - 1)
+    start = bank[course, column, 0]
+    valid = start < _BIG  # padding columns start at +inf: park their boxes
+    cx = float(0.0)  # noqa: UP018 (warp: a dynamic variable, reassigned below)
+    if valid:
+        cx = start + 0.5 * length
+    for side in range(2):
+        geom = box_ids[slot + side * window]
+        geom_xpos[env, geom, 0] = cx
+        geom_xpos[env, geom, 1] = 0.5 * half_width * (1.0 - 2.0 * float(side))
+        z = parked_z
+        if valid:
+            z = bank[course, column, 1 + side] - box_half_height
+        geom_xpos[env, geom, 2] = z
+
+
+def _launch(kernel: wp.Kernel, dim: tuple[int, ...], inputs: list, device: torch.device) -> None:
+    """Launch on torch's current stream, so the kernel orders with (and is captured among) torch's ops."""
+    stream = wp.stream_from_torch(torch.cuda.current_stream(device)) if device.type == "cuda" else None
+    wp.launch(kernel, dim=dim, inputs=inputs, device=wp.device_from_torch(device), stream=stream)
+
+
+@torch.library.custom_op("hiercpg::course_heights", mutates_args=())
+def course_heights(
+    bank: torch.Tensor, course_ids: torch.Tensor, points_xy: torch.Tensor, geometry: list[float]
+) -> torch.Tensor:
+    """Terrain heights (N, P) under world-frame points (N, P, 2) of each env's course.
+
+    bank: (K, C, 3) float32 courses (x start, left top, right top; padded with +inf), course_ids: (N,) int32,
+    geometry: [column_length, half_width, pit_depth].
+    """
+    heights = torch.empty(points_xy.shape[:2], dtype=torch.float32, device=points_xy.device)
+    if heights.numel():
+        wp.init()  # a no-op once warp runs (the simulation starts it)
+        length, half_width, pit_depth = geometry
+        inputs = [wp.from_torch(t) for t in (bank, course_ids, points_xy.float().contiguous())]
+        _launch(
+            _course_heights_kernel,
+            tuple(heights.shape),
+            [*inputs, length, half_width, pit_depth, wp.from_torch(heights)],
+            points_xy.device,
+        )
+    return heights
+
+
+@course_heights.register_fake
+def _(bank: torch.Tensor, course_ids: torch.Tensor, points_xy: torch.Tensor, geometry: list[float]) -> torch.Tensor:
+    return points_xy.new_empty(points_xy.shape[:2])
+
+
+@torch.library.custom_op("hiercpg::place_boxes", mutates_args=("geom_xpos",))
+def place_boxes(
+    bank: torch.Tensor,
+    course_ids: torch.Tensor,
+    base_pos_w: torch.Tensor,
+    box_ids: torch.Tensor,
+    geom_xpos: torch.Tensor,
+    geometry: list[float],
+) -> None:
+    """Write each env's box pool into geom_xpos (N, ngeom, 3): box_ids (2W,) int32, left halves first.
+
+    geometry: [column_length, window_behind, half_width, box_half_height, parked_z].
+    """
+    wp.init()
+    inputs = [wp.from_torch(t) for t in (bank, course_ids, base_pos_w.float().contiguous(), box_ids)]
+    dim = (base_pos_w.shape[0], box_ids.shape[0] // 2)
+    _launch(_place_boxes_kernel, dim, [*inputs, *geometry, wp.from_torch(geom_xpos)], base_pos_w.device)

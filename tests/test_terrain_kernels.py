@@ -1,0 +1,150 @@
+"""The terrain's warp kernels (what the env runs) against the plain-torch reference, on random states."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from hiercpg.terrain import CurriculumTerrainCfg, reference
+from hiercpg.terrain.courses import course_from_segments
+from hiercpg.terrain.curriculum import PARKED_Z
+
+NUM_ENVS = 40
+
+
+def random_terrain(cfg: CurriculumTerrainCfg, seed: int):
+    """A terrain whose envs sit on random types, levels and variants."""
+    torch.manual_seed(seed)
+    terrain = cfg.make(NUM_ENVS, "cpu")
+    num_types, num_levels, num_variants = terrain.bank.shape[:3]
+    terrain.types[:] = torch.randint(0, num_types, (NUM_ENVS,))
+    terrain.levels[:] = torch.randint(0, num_levels, (NUM_ENVS,))
+    terrain.variants[:] = torch.randint(0, num_variants, (NUM_ENVS,))
+    terrain._refresh_courses()
+    return terrain
+
+
+def reference_heights(terrain, points: torch.Tensor) -> torch.Tensor:
+    c = terrain.cfg
+    return reference.course_heights(terrain.columns, points, c.courses.column_length, c.half_width, c.pit_depth)
+
+
+NARROW_TREADS = tuple(
+    map(
+        tuple,
+        course_from_segments(
+            [
+                {"type": "flat", "length": 1.0},
+                {"type": "stairs_up", "step_height": 0.1, "step_width": 0.2, "steps": 4},
+                {"type": "gap", "width": 0.3},
+                {"type": "stairs_down", "step_height": 0.1, "step_width": 0.45, "steps": 3},
+                {"type": "uneven", "amplitude": 0.05, "length": 1.0},
+            ],
+            0.31,
+            np.random.default_rng(0),
+        )[0].tolist(),
+    )
+)
+
+
+@pytest.mark.parametrize("cfg", [CurriculumTerrainCfg(), CurriculumTerrainCfg(fixed_course=NARROW_TREADS)])
+def test_height_kernel_equals_the_reference(cfg: CurriculumTerrainCfg) -> None:
+    terrain = random_terrain(cfg, seed=1)
+    # Before the start, along and past the course's end, on and off the walkway (y beyond half_width).
+    points = torch.rand(NUM_ENVS, 300, 2) * torch.tensor([52.0, 6.0]) - torch.tensor([2.0, 3.0])
+    points[:, :20, 0] = torch.tensor(NARROW_TREADS)[:, 0].repeat(2)[:20]  # exactly on column starts
+    heights = terrain.heights(points)
+    assert heights.shape == (NUM_ENVS, 300)
+    assert torch.equal(heights, reference_heights(terrain, points))
+    single = terrain.heights(points[:, 7])  # (N, 2) -> (N,): the fall test's and the reset's form
+    assert torch.equal(single, heights[:, 7])
+
+
+def test_box_kernel_equals_the_reference_and_touches_only_the_pool() -> None:
+    cfg = CurriculumTerrainCfg()
+    terrain = random_terrain(cfg, seed=2)
+    ngeom, box_ids = 40, torch.arange(5, 5 + 2 * cfg.window_columns)
+    geom_xpos = torch.full((NUM_ENVS, ngeom, 3), 7.0)
+    terrain._box_ids, terrain._geom_xpos = box_ids.to(torch.int32), geom_xpos
+    base = torch.rand(NUM_ENVS, 3) * torch.tensor([48.0, 1.0, 1.0]) - torch.tensor([1.0, 0.5, 0.0])  # some past the end
+    terrain.place_boxes(base)
+    expected = reference.box_positions(
+        terrain.columns,
+        base,
+        cfg.window_columns,
+        cfg.courses.column_length,
+        cfg.window_behind,
+        cfg.half_width,
+        cfg.box_half_height,
+        PARKED_Z,
+    )
+    assert torch.equal(geom_xpos[:, box_ids], expected)
+    assert (expected[..., 2] == PARKED_Z).any()  # the test reached past a course's end
+    others = torch.ones(ngeom, dtype=torch.bool)
+    others[box_ids] = False
+    assert torch.all(geom_xpos[:, others] == 7.0)
+
+
+def test_a_reset_changes_only_the_reset_envs_courses() -> None:
+    terrain = random_terrain(CurriculumTerrainCfg(), seed=3)
+    before = terrain.columns.clone()
+    mask = torch.zeros(NUM_ENVS, dtype=torch.bool)
+    mask[::3] = True
+    distance = torch.full((NUM_ENVS,), 10.0)  # every robot walked far: promoted where reset
+    terrain.reset(mask, distance, distance, update_curriculum=True)
+    assert torch.equal(terrain.columns[~mask], before[~mask])
+    expected = terrain.bank[terrain.types, terrain.levels, terrain.variants]
+    assert torch.equal(terrain.columns, expected)
+
+
+def test_kernels_compile_without_graph_breaks() -> None:
+    """As custom ops the kernels sit inside a torch.compile'd block (fullgraph: a break would raise)."""
+    cfg = CurriculumTerrainCfg()
+    terrain = random_terrain(cfg, seed=4)
+    geom_xpos = torch.zeros(NUM_ENVS, 30, 3)
+    terrain._box_ids, terrain._geom_xpos = torch.arange(2 * cfg.window_columns, dtype=torch.int32), geom_xpos
+    points = torch.rand(NUM_ENVS, 50, 2) * 10.0
+
+    def block(points: torch.Tensor) -> torch.Tensor:
+        terrain.place_boxes(torch.cat([points[:, 0], torch.ones(NUM_ENVS, 1)], dim=1))
+        return terrain.heights(points) + 1.0
+
+    compiled = torch.compile(block, fullgraph=True, backend="aot_eager")
+    heights = compiled(points)
+    assert torch.equal(heights, reference_heights(terrain, points) + 1.0)
+    assert geom_xpos.abs().sum() > 0  # the mutation happened inside the compiled block
+
+
+@pytest.mark.gpu
+def test_kernels_on_cuda_match_the_reference_eagerly_and_inside_a_captured_graph() -> None:
+    from hiercpg.sim import TorchGraph
+
+    cfg = CurriculumTerrainCfg()
+    torch.manual_seed(5)
+    terrain = cfg.make(NUM_ENVS, "cuda")
+    terrain.levels[:] = torch.randint(0, cfg.num_levels, (NUM_ENVS,), device="cuda")
+    terrain._refresh_courses()
+    geom_xpos = torch.zeros(NUM_ENVS, 30, 3, device="cuda")
+    terrain._box_ids = torch.arange(2 * cfg.window_columns, dtype=torch.int32, device="cuda")
+    terrain._geom_xpos = geom_xpos
+    points = torch.zeros(NUM_ENVS, 50, 2, device="cuda")
+
+    def block() -> torch.Tensor:
+        terrain.place_boxes(torch.cat([points[:, 0], torch.ones(NUM_ENVS, 1, device="cuda")], dim=1))
+        return terrain.heights(points)
+
+    graph = TorchGraph(block, enabled=True)
+    for _ in range(4):  # eager warm-up, capture, then replays of fresh inputs written in place
+        points.copy_(torch.rand(NUM_ENVS, 50, 2, device="cuda") * 20.0 - 1.0)
+        heights = graph()
+        torch.cuda.synchronize()
+        assert torch.equal(heights, reference_heights(terrain, points))
+        base = torch.cat([points[:, 0], torch.ones(NUM_ENVS, 1, device="cuda")], dim=1)
+        c = terrain.cfg
+        expected = reference.box_positions(
+            terrain.columns, base, c.window_columns, c.courses.column_length, c.window_behind, c.half_width,
+            c.box_half_height, PARKED_Z,
+        )  # fmt: skip
+        assert torch.equal(geom_xpos[:, : 2 * c.window_columns], expected)
+    assert graph.captured
