@@ -4,7 +4,7 @@
 under each robot) used to be ~100 and ~20 small torch ops per call. Here each is one kernel launch that
 reads its env's course straight out of the course bank by course id, so nothing per env is copied when a
 course changes. As torch custom ops they run eagerly, inside the env's captured CUDA graphs (warp
-launches on torch's current stream) and inside torch.compile'd blocks (opaque ops, no graph break).
+launches on torch's current stream) and inside torch.compile'd blocks (hiercpg.sim.torch_ops).
 
 hiercpg.terrain.reference holds the same two computations in plain torch: the readable definition the
 kernels are tested against.
@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import torch
 import warp as wp
+
+from hiercpg.sim.torch_ops import launch
 
 _BIG = 1.0e30
 
@@ -105,12 +107,6 @@ def _place_boxes_kernel(
         geom_xpos[env, geom, 2] = z
 
 
-def _launch(kernel: wp.Kernel, dim: tuple[int, ...], inputs: list, device: torch.device) -> None:
-    """Launch on torch's current stream, so the kernel orders with (and is captured among) torch's ops."""
-    stream = wp.stream_from_torch(torch.cuda.current_stream(device)) if device.type == "cuda" else None
-    wp.launch(kernel, dim=dim, inputs=inputs, device=wp.device_from_torch(device), stream=stream)
-
-
 @torch.library.custom_op("hiercpg::course_heights", mutates_args=())
 def course_heights(
     bank: torch.Tensor, course_ids: torch.Tensor, points_xy: torch.Tensor, geometry: list[float]
@@ -122,15 +118,8 @@ def course_heights(
     """
     heights = torch.empty(points_xy.shape[:2], dtype=torch.float32, device=points_xy.device)
     if heights.numel():
-        wp.init()  # a no-op once warp runs (the simulation starts it)
-        length, half_width, pit_depth = geometry
-        inputs = [wp.from_torch(t) for t in (bank, course_ids, points_xy.float().contiguous())]
-        _launch(
-            _course_heights_kernel,
-            tuple(heights.shape),
-            [*inputs, length, half_width, pit_depth, wp.from_torch(heights)],
-            points_xy.device,
-        )
+        inputs = [bank, course_ids, points_xy.float().contiguous(), *geometry, heights]
+        launch(_course_heights_kernel, tuple(heights.shape), inputs, points_xy.device)
     return heights
 
 
@@ -152,7 +141,5 @@ def place_boxes(
 
     geometry: [column_length, window_behind, half_width, box_half_height, parked_z].
     """
-    wp.init()
-    inputs = [wp.from_torch(t) for t in (bank, course_ids, base_pos_w.float().contiguous(), box_ids)]
-    dim = (base_pos_w.shape[0], box_ids.shape[0] // 2)
-    _launch(_place_boxes_kernel, dim, [*inputs, *geometry, wp.from_torch(geom_xpos)], base_pos_w.device)
+    inputs = [bank, course_ids, base_pos_w.float().contiguous(), box_ids, *geometry, geom_xpos]
+    launch(_place_boxes_kernel, (base_pos_w.shape[0], box_ids.shape[0] // 2), inputs, base_pos_w.device)
