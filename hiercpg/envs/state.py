@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import torch
 
-from hiercpg.math import quat_rotate_inverse, quat_to_euler, wrap_to_pi, yaw_rotate
+from hiercpg.envs.trunk_kernel import trunk_state
 from hiercpg.sim.actuation import CentralPatternGenerator
 
 
@@ -86,23 +86,15 @@ def make_robot_state(
 ) -> RobotState:
     """The RobotState of robots with a free base: qpos (N, 19) = pos, quat wxyz, 12 joints; qvel (N, 18) =
     linear velocity (world), angular velocity (body), 12 joints; the rest as in RobotState."""
-    quat = qpos[:, 3:7]
-    euler = quat_to_euler(quat)
-    yaw = euler[:, 2].clone()
-    euler[:, 2] = wrap_to_pi(yaw - heading_target)
-    base_pos = qpos[:, 0:3]
-    displacement = base_pos - last_base_pos_w
-    displacement_b = torch.cat([yaw_rotate(-yaw, displacement[:, :2]), displacement[:, 2:]], dim=1)
-    gravity_w = torch.zeros_like(base_pos)
-    gravity_w[:, 2] = -1.0
+    trunk = trunk_state(qpos, qvel, heading_target, last_base_pos_w)  # one kernel (hiercpg.envs.trunk_kernel)
     return RobotState(
-        base_pos_w=base_pos,
-        base_quat_w=quat,
-        base_lin_vel_b=quat_rotate_inverse(quat, qvel[:, 0:3]),
+        base_pos_w=qpos[:, 0:3],
+        base_quat_w=qpos[:, 3:7],
+        base_lin_vel_b=trunk[:, 0:3],
         base_ang_vel_b=qvel[:, 3:6],
-        projected_gravity_b=quat_rotate_inverse(quat, gravity_w),
-        base_euler=euler,
-        base_displacement_b=displacement_b,
+        projected_gravity_b=trunk[:, 3:6],
+        base_euler=trunk[:, 6:9],
+        base_displacement_b=trunk[:, 9:12],
         joint_pos=qpos[:, 7:],
         joint_vel=qvel[:, 6:],
         default_joint_pos=default_joint_pos,
