@@ -104,6 +104,12 @@ class LeggedEnv(VecEnv):
             grid = torch.cartesian_prod(torch.tensor(cfg.height_scan.x), torch.tensor(cfg.height_scan.y))
             self._scan_points_b = grid.to(device).unsqueeze(0)  # (1, P, 2), x-major
 
+        init = cfg.init_state
+        self._reset_noise_scale = torch.tensor(
+            [init.xy_range] * 2 + [init.yaw_range] + [init.roll_pitch_range] * 2 + [init.joint_pos_range] * 12
+            + [init.base_lin_vel_range] * 3 + [init.base_ang_vel_range] * 3,
+            device=device,
+        )  # fmt: skip
         self.randomizer = DomainRandomizer(cfg.randomization, self.sim, self.cpg, self.dt)
         self.sim.set_substeps(
             lambda: self.cpg.substep(self.sim.data.qpos, self.sim.data.qvel, self.sim.data.ctrl), cfg.decimation
@@ -343,17 +349,14 @@ class LeggedEnv(VecEnv):
         cfg = self.cfg.init_state
         n = self.num_envs
         sim = self.sim
-
-        def noise(*shape: int) -> torch.Tensor:
-            return 2.0 * torch.rand(n, *shape, device=self.device) - 1.0
-
-        xy = self.terrain.env_origins_w[:, :2] + cfg.xy_range * noise(2)
+        # One draw for all of it, scaled per column: xy, yaw, roll, pitch, 12 joints, linear, angular velocity.
+        noise = (2.0 * torch.rand(n, 23, device=self.device) - 1.0) * self._reset_noise_scale
+        xy = self.terrain.env_origins_w[:, :2] + noise[:, 0:2]
         z = self.terrain.heights(xy) + cfg.base_height
-        yaw = cfg.yaw_range * noise()
-        quat = quat_from_euler(cfg.roll_pitch_range * noise(), cfg.roll_pitch_range * noise(), yaw)
-        qpos = torch.cat([xy, z.unsqueeze(1), quat, self.default_joint_pos + cfg.joint_pos_range * noise(12)], dim=1)
-        joint_vel = torch.zeros(n, 12, device=self.device)
-        qvel = torch.cat([cfg.base_lin_vel_range * noise(3), cfg.base_ang_vel_range * noise(3), joint_vel], dim=1)
+        yaw = noise[:, 2]
+        quat = quat_from_euler(noise[:, 3], noise[:, 4], yaw)
+        qpos = torch.cat([xy, z.unsqueeze(1), quat, self.default_joint_pos + noise[:, 5:17]], dim=1)
+        qvel = torch.cat([noise[:, 17:23], torch.zeros(n, 12, device=self.device)], dim=1)
         column = mask.unsqueeze(1)
         sim.qpos[:] = torch.where(column, qpos, sim.qpos)
         sim.qvel[:] = torch.where(column, qvel, sim.qvel)
