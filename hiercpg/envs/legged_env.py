@@ -19,12 +19,13 @@ from tensordict import TensorDict
 from hiercpg.cpg import LEG_SIDES, inverse_kinematics
 from hiercpg.delays import ObservationDelays
 from hiercpg.envs.config import EnvCfg
+from hiercpg.envs.kernels import RESET_NOISE_COLUMNS, reset_pose
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.randomization import DomainRandomizer
 from hiercpg.envs.rewards import RewardTable
 from hiercpg.envs.robot import build_model, check_joint_order, foot_sensor_columns
 from hiercpg.envs.state import RobotState, make_robot_state
-from hiercpg.math import quat_from_euler, quat_to_euler, yaw_rotate
+from hiercpg.math import quat_to_euler, yaw_rotate
 from hiercpg.policies import ActionMap, policy_contract, rhythm_blocks
 from hiercpg.sim import Simulation, TorchGraph
 from hiercpg.sim.actuation import CentralPatternGenerator
@@ -350,21 +351,17 @@ class LeggedEnv(VecEnv):
         n = self.num_envs
         sim = self.sim
         # One draw for all of it, scaled per column: xy, yaw, roll, pitch, 12 joints, linear, angular velocity.
-        noise = (2.0 * torch.rand(n, 23, device=self.device) - 1.0) * self._reset_noise_scale
+        noise = (2.0 * torch.rand(n, RESET_NOISE_COLUMNS, device=self.device) - 1.0) * self._reset_noise_scale
         xy = self.terrain.env_origins_w[:, :2] + noise[:, 0:2]
-        z = self.terrain.heights(xy) + cfg.base_height
-        yaw = noise[:, 2]
-        quat = quat_from_euler(noise[:, 3], noise[:, 4], yaw)
-        qpos = torch.cat([xy, z.unsqueeze(1), quat, self.default_joint_pos + noise[:, 5:17]], dim=1)
-        qvel = torch.cat([noise[:, 17:23], torch.zeros(n, 12, device=self.device)], dim=1)
+        ground_z = self.terrain.heights(xy)
+        reset_pose(
+            mask, noise, xy, ground_z, self.default_joint_pos, cfg.base_height,
+            sim.qpos, sim.qvel, self.heading_target, self.last_base_pos_w,
+        )  # fmt: skip
         column = mask.unsqueeze(1)
-        sim.qpos[:] = torch.where(column, qpos, sim.qpos)
-        sim.qvel[:] = torch.where(column, qvel, sim.qvel)
         self.cpg.reset_masked(mask)
         if self.randomizer.enabled:
             self.randomizer.randomize(mask)
-        self.heading_target[:] = torch.where(mask, yaw, self.heading_target)
-        self.last_base_pos_w[:] = torch.where(column, qpos[:, 0:3], self.last_base_pos_w)
         self.episode_start_xy[:] = torch.where(column, xy, self.episode_start_xy)
         self.spinal_action.masked_fill_(column, 0.0)
         self.descending_action.masked_fill_(column, 0.0)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import torch
 
-from hiercpg.envs.trunk_kernel import trunk_state
+from hiercpg.envs.kernels import trunk_state
 from hiercpg.sim.actuation import CentralPatternGenerator
 
 
@@ -86,7 +86,7 @@ def make_robot_state(
 ) -> RobotState:
     """The RobotState of robots with a free base: qpos (N, 19) = pos, quat wxyz, 12 joints; qvel (N, 18) =
     linear velocity (world), angular velocity (body), 12 joints; the rest as in RobotState."""
-    trunk = trunk_state(qpos, qvel, heading_target, last_base_pos_w)  # one kernel (hiercpg.envs.trunk_kernel)
+    trunk = trunk_state(qpos, qvel, heading_target, last_base_pos_w)  # one kernel (hiercpg.envs.kernels)
     return RobotState(
         base_pos_w=qpos[:, 0:3],
         base_quat_w=qpos[:, 3:7],

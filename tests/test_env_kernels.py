@@ -1,4 +1,4 @@
-"""The trunk-state kernel (what the env's state refresh runs) against its plain-torch reference."""
+"""The env's warp kernels (trunk state, reset pose) against their plain-torch references."""
 
 from __future__ import annotations
 
@@ -7,7 +7,13 @@ import math
 import pytest
 import torch
 
-from hiercpg.envs.trunk_kernel import trunk_state, trunk_state_reference
+from hiercpg.envs.kernels import (
+    RESET_NOISE_COLUMNS,
+    reset_pose,
+    reset_pose_reference,
+    trunk_state,
+    trunk_state_reference,
+)
 from hiercpg.math import quat_from_euler
 
 
@@ -51,3 +57,21 @@ def test_kernel_compiles_without_a_graph_break() -> None:
     args = random_trunks(64, seed=1)
     compiled = torch.compile(lambda *a: trunk_state(*a) * 2.0, fullgraph=True, backend="aot_eager")
     assert torch.allclose(compiled(*args), 2.0 * trunk_state_reference(*args), atol=4e-6)
+
+
+def test_reset_pose_kernel_equals_the_reference_and_leaves_other_envs_alone() -> None:
+    n = 300
+    g = torch.Generator().manual_seed(2)
+    mask = torch.rand(n, generator=g) < 0.3
+    noise = 0.3 * (2.0 * torch.rand(n, RESET_NOISE_COLUMNS, generator=g) - 1.0)
+    xy, ground = torch.randn(n, 2, generator=g), 0.2 * torch.randn(n, generator=g)
+    default = torch.randn(12, generator=g)
+    buffers = [torch.randn(n, 19, generator=g), torch.randn(n, 18, generator=g), torch.randn(n, generator=g)]
+    buffers.append(torch.randn(n, 3, generator=g))
+    ours, theirs = [b.clone() for b in buffers], [b.clone() for b in buffers]
+    reset_pose(mask, noise, xy, ground, default, 0.32, *ours)
+    reset_pose_reference(mask, noise, xy, ground, default, 0.32, *theirs)
+    for got, expected, before in zip(ours, theirs, buffers, strict=True):
+        assert torch.allclose(got, expected, atol=1e-6)
+        assert torch.equal(got[~mask], before[~mask])
+    assert torch.allclose(ours[0][mask, 2], ground[mask] + 0.32)
