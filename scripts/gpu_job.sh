@@ -6,7 +6,8 @@
 #
 # - Each JOB is a shell command; it may write under $RES (packed into $OUT/results.tgz after every job,
 #   so a kill keeps what finished) and use the helpers below. Its output goes to $RES/job<N>.log.
-#   A job gets the budget that is left, less 20 s for packing; jobs that no longer fit are skipped.
+#   A job gets the budget that is left, less 20 s for packing (in $JOB_SECONDS); jobs that no longer fit
+#   are skipped.
 # - A warp kernel cache carried as .gpu/warp_cache.tgz is unpacked first (saves ~80 s of compiles), and
 #   the cache is packed back into $OUT/warp_cache.tgz at the end, for the next machine; torch.compile's
 #   cache likewise (.gpu/inductor_cache.tgz -> $OUT/inductor_cache.tgz).
@@ -54,6 +55,7 @@ for job in "$@"; do
   left=$((budget - SECONDS - 20))
   if [ "$left" -lt 30 ]; then echo "== job $i skipped (${left}s left): $job" | tee -a "$RES/skipped.txt"; continue; fi
   echo "== job $i (${left}s left, at ${SECONDS}s): $job"
+  export JOB_SECONDS=$left  # a job can stop its own commands in time, e.g. timeout $((JOB_SECONDS - 30)) ...
   timeout --signal=TERM --kill-after=15 "$left" bash -c "$job" > "$RES/job$i.log" 2>&1
   echo "== rc=$? after ${SECONDS}s" >> "$RES/job$i.log"
   grep -E "^hiercpg:|^error|rror:|^\{|rc=" "$RES/job$i.log" | cut -c1-400 | tail -n 30
