@@ -61,6 +61,26 @@ def test_height_kernel_equals_the_reference(cfg: CurriculumTerrainCfg) -> None:
     assert torch.equal(single, heights[:, 7])
 
 
+def test_scan_kernel_equals_the_reference_height_map() -> None:
+    """The height map: scan points in each trunk's yaw frame, rotated and moved onto the course, one kernel."""
+    from hiercpg.math import quat_from_euler
+    from hiercpg.terrain import FlatTerrainCfg
+
+    terrain = random_terrain(CurriculumTerrainCfg(), seed=6)
+    g = torch.Generator().manual_seed(6)
+    angles = (0.2 * torch.randn(NUM_ENVS, 2, generator=g), 6.0 * torch.rand(NUM_ENVS, generator=g) - 3.0)
+    quat = quat_from_euler(angles[0][:, 0], angles[0][:, 1], angles[1])
+    base = torch.rand(NUM_ENVS, 3, generator=g) * torch.tensor([44.0, 1.0, 0.5])
+    qpos = torch.cat([base, quat, torch.zeros(NUM_ENVS, 12)], dim=1)
+    points_b = torch.cartesian_prod(torch.linspace(-0.8, 0.8, 17), torch.linspace(-0.5, 0.5, 11))
+    heights = terrain.scan(qpos, points_b)
+    assert heights.shape == (NUM_ENVS, 17 * 11)
+    expected = reference_heights(terrain, reference.scan_points_w(qpos, points_b))
+    assert torch.allclose(heights, expected, atol=1e-6)
+    flat = FlatTerrainCfg().make(NUM_ENVS, "cpu")
+    assert torch.equal(flat.scan(qpos, points_b), torch.zeros(NUM_ENVS, 17 * 11))
+
+
 def test_box_kernel_equals_the_reference_and_touches_only_the_pool() -> None:
     cfg = CurriculumTerrainCfg()
     terrain = random_terrain(cfg, seed=2)

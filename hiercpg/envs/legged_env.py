@@ -25,7 +25,6 @@ from hiercpg.envs.randomization import DomainRandomizer
 from hiercpg.envs.rewards import RewardTable
 from hiercpg.envs.robot import build_model, check_joint_order, foot_sensor_columns
 from hiercpg.envs.state import RobotState, make_robot_state
-from hiercpg.math import quat_to_euler, yaw_rotate
 from hiercpg.policies import ActionMap, policy_contract, rhythm_blocks
 from hiercpg.sim import Simulation, TorchGraph
 from hiercpg.sim.actuation import CentralPatternGenerator
@@ -103,7 +102,7 @@ class LeggedEnv(VecEnv):
         self._no_scan = torch.zeros(n, 0, device=device)
         if cfg.height_scan is not None:
             grid = torch.cartesian_prod(torch.tensor(cfg.height_scan.x), torch.tensor(cfg.height_scan.y))
-            self._scan_points_b = grid.to(device).unsqueeze(0)  # (1, P, 2), x-major
+            self._scan_points_b = grid.to(device)  # (P, 2), x-major
 
         init = cfg.init_state
         self._reset_noise_scale = torch.tensor(
@@ -256,10 +255,7 @@ class LeggedEnv(VecEnv):
         """(N, P) terrain heights at the scan points, yaw-aligned with the trunk; P = 0 without a scanner."""
         if self._scan_points_b is None:
             return self._no_scan
-        base = self.sim.qpos[:, 0:2]
-        yaw = quat_to_euler(self.sim.qpos[:, 3:7])[:, 2]
-        points = base.unsqueeze(1) + yaw_rotate(yaw, self._scan_points_b.expand(self.num_envs, -1, -1))
-        return self.terrain.heights(points)
+        return self.terrain.scan(self.sim.qpos, self._scan_points_b)
 
     def poll_overflow(self) -> None:
         """Warn about the MJWarp buffer overflows seen since the last poll, naming the sizes to raise.

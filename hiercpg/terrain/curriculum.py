@@ -141,6 +141,11 @@ class CurriculumTerrain:
         heights = kernels.course_heights(self._bank_flat, self.course_ids, points, self._height_geometry)
         return heights.squeeze(1) if single else heights
 
+    def scan(self, qpos: torch.Tensor, points_b: torch.Tensor) -> torch.Tensor:
+        """The height map (N, P) at scan points (P, 2) in each trunk's yaw frame, qpos (N, >= 7) (one kernel;
+        in plain torch: reference.course_heights at reference.scan_points_w)."""
+        return kernels.scan_heights(self._bank_flat, self.course_ids, qpos, points_b, self._height_geometry)
+
     def place_boxes(self, base_pos_w: torch.Tensor) -> None:
         """Move each world's box pool onto the window of its course around its robot (one kernel, no host
         sync; hiercpg.terrain.reference.box_positions is the same in plain torch)."""

@@ -61,6 +61,10 @@ class FlatTerrain:
         """Ground height under world-frame points (..., 2) -> (...)."""
         return torch.zeros(points_xy.shape[:-1], device=points_xy.device)
 
+    def scan(self, qpos: torch.Tensor, points_b: torch.Tensor) -> torch.Tensor:
+        """The height map (N, P) at scan points (P, 2) around each trunk: flat."""
+        return torch.zeros(qpos.shape[0], points_b.shape[0], device=qpos.device)
+
     def place_boxes(self, base_pos_w: torch.Tensor) -> None:
         """Nothing to place on flat ground."""
 

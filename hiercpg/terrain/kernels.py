@@ -1,7 +1,7 @@
 """The curriculum terrain's per-step work as two warp kernels, wrapped as torch custom ops.
 
-`course_heights` (the height map, the fall test and the reset height) and `place_boxes` (the box pool
-under each robot) used to be ~100 and ~20 small torch ops per call. Here each is one kernel launch that
+`scan_heights` (the height map), `course_heights` (the fall test and the reset height) and `place_boxes`
+(the box pool under each robot) used to be ~100 and ~20 small torch ops per call. Here each is one kernel launch that
 reads its env's course straight out of the course bank by course id, so nothing per env is copied when a
 course changes. As torch custom ops they run eagerly, inside the env's captured CUDA graphs (warp
 launches on torch's current stream) and inside torch.compile'd blocks (hiercpg.sim.torch_ops).
@@ -48,6 +48,23 @@ def _column_at(bank: wp.array3d(dtype=float), course: int, x: float) -> int:
     return lo - 1
 
 
+@wp.func
+def _height_at(
+    bank: wp.array3d(dtype=float), course: int, x: float, y: float, length: float, half_width: float, pit_depth: float
+) -> float:
+    """The ground under (x, y) on one course (hiercpg.terrain.reference.course_heights)."""
+    column = wp.max(_column_at(bank, course, x), 0)
+    previous = wp.max(column - 1, 0)
+    # A stair tread other than one column long overlaps its neighbour: the higher box is the ground.
+    top = wp.max(
+        _top_inside(bank, course, column, x, y, length, half_width),
+        _top_inside(bank, course, previous, x, y, length, half_width),
+    )
+    if top <= -_BIG:
+        top = wp.max(bank[course, column, 1], bank[course, column, 2]) - pit_depth
+    return top
+
+
 @wp.kernel
 def _course_heights_kernel(
     bank: wp.array3d(dtype=float),
@@ -59,19 +76,30 @@ def _course_heights_kernel(
     heights: wp.array2d(dtype=float),
 ):
     env, p = wp.tid()
-    course = course_ids[env]
-    x = points[env, p, 0]
-    y = points[env, p, 1]
-    column = wp.max(_column_at(bank, course, x), 0)
-    previous = wp.max(column - 1, 0)
-    # A stair tread other than one column long overlaps its neighbour: the higher box is the ground.
-    top = wp.max(
-        _top_inside(bank, course, column, x, y, length, half_width),
-        _top_inside(bank, course, previous, x, y, length, half_width),
+    heights[env, p] = _height_at(
+        bank, course_ids[env], points[env, p, 0], points[env, p, 1], length, half_width, pit_depth
     )
-    if top <= -_BIG:
-        top = wp.max(bank[course, column, 1], bank[course, column, 2]) - pit_depth
-    heights[env, p] = top
+
+
+@wp.kernel
+def _scan_kernel(
+    bank: wp.array3d(dtype=float),
+    course_ids: wp.array(dtype=wp.int32),
+    qpos: wp.array2d(dtype=float),
+    points_b: wp.array2d(dtype=float),
+    length: float,
+    half_width: float,
+    pit_depth: float,
+    heights: wp.array2d(dtype=float),
+):
+    env, p = wp.tid()
+    w, x, y, z = qpos[env, 3], qpos[env, 4], qpos[env, 5], qpos[env, 6]
+    yaw = wp.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    c, s = wp.cos(yaw), wp.sin(yaw)
+    px, py = points_b[p, 0], points_b[p, 1]
+    wx = qpos[env, 0] + (c * px - s * py)
+    wy = qpos[env, 1] + (s * px + c * py)
+    heights[env, p] = _height_at(bank, course_ids[env], wx, wy, length, half_width, pit_depth)
 
 
 @wp.kernel
@@ -126,6 +154,23 @@ def course_heights(
 @course_heights.register_fake
 def _(bank: torch.Tensor, course_ids: torch.Tensor, points_xy: torch.Tensor, geometry: list[float]) -> torch.Tensor:
     return points_xy.new_empty(points_xy.shape[:2])
+
+
+@torch.library.custom_op("hiercpg::scan_heights", mutates_args=())
+def scan_heights(
+    bank: torch.Tensor, course_ids: torch.Tensor, qpos: torch.Tensor, points_b: torch.Tensor, geometry: list[float]
+) -> torch.Tensor:
+    """The height map (N, P): terrain heights at scan points (P, 2) given in the trunk's yaw frame, around each
+    free-base robot (qpos (N, >= 7): position, quaternion wxyz). geometry as in course_heights."""
+    heights = torch.empty(qpos.shape[0], points_b.shape[0], dtype=torch.float32, device=qpos.device)
+    inputs = [bank, course_ids, qpos.float().contiguous(), points_b.float().contiguous(), *geometry, heights]
+    launch(_scan_kernel, tuple(heights.shape), inputs, qpos.device)
+    return heights
+
+
+@scan_heights.register_fake
+def _(bank: torch.Tensor, course_ids: torch.Tensor, qpos: torch.Tensor, points_b: torch.Tensor, geometry: list[float]):
+    return qpos.new_empty(qpos.shape[0], points_b.shape[0])
 
 
 @torch.library.custom_op("hiercpg::place_boxes", mutates_args=("geom_xpos",))

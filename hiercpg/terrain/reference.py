@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import torch
 
+from hiercpg.math import quat_to_euler, yaw_rotate
+
 
 def column_index(columns: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
     """Index (N, P) of the last column starting at or before x (N, P); -1 before the first."""
@@ -55,3 +57,9 @@ def box_positions(
     boxes = torch.cat([left, right], dim=1)
     boxes[..., 2] = torch.where(torch.cat([valid, valid], dim=1), boxes[..., 2], parked_z)
     return boxes
+
+
+def scan_points_w(qpos: torch.Tensor, points_b: torch.Tensor) -> torch.Tensor:
+    """World-frame xy (N, P, 2) of scan points (P, 2) given in each trunk's yaw frame (qpos: pos, quat wxyz)."""
+    yaw = quat_to_euler(qpos[:, 3:7])[:, 2]
+    return qpos[:, 0:2].unsqueeze(1) + yaw_rotate(yaw, points_b.expand(qpos.shape[0], -1, -1))
