@@ -113,8 +113,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     env = task.env_class(env_cfg, device)
     if resume_path is not None:  # validate before anything is written
         check_compatible(load_safe(resume_path), resume_path, task.name, env.num_obs, env.num_actions)
-    if args.critic_checkpoint:
-        critic_state(args.critic_checkpoint)
+    critic = critic_state(args.critic_checkpoint) if args.critic_checkpoint else None  # checked before writing
     run_dir = new_run_dir(log_root, args.run_name) if rank.is_main else None  # only rank 0 writes
     if run_dir is not None:
         dump_config(run_dir, task=task.name, env=env_cfg, train=train_cfg, device=device, world_size=rank.world_size)
@@ -136,8 +135,8 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if resume_path is not None:
         runner.load(str(resume_path))
         print(f"hiercpg: resumed from {resume_path} at iteration {runner.current_learning_iteration}", flush=True)
-    elif args.critic_checkpoint:
-        runner.load_critic(args.critic_checkpoint)
+    elif critic is not None:
+        runner.load_critic(critic, args.critic_checkpoint)
         print(f"hiercpg: critic started from {args.critic_checkpoint}", flush=True)
     if run_dir is not None:
         print(

@@ -17,7 +17,6 @@ from hiercpg.rl.checkpoints import (
     CheckpointError,
     check_compatible,
     check_contract,
-    critic_state,
     load_safe,
     save_atomic,
 )
@@ -118,13 +117,13 @@ class Runner(OnPolicyRunner):
             self.env.load_training_state(data["env_state"])
         return data.get("infos") or {}
 
-    def load_critic(self, path: str) -> None:
-        """Start the value function (weights and observation normaliser) from another run's checkpoint,
-        e.g. phase 3 from its phase-2 run, so the first updates do not rest on a random baseline."""
-        state = critic_state(path, map_location=self.device)
+    def load_critic(self, state: dict[str, torch.Tensor], source: str) -> None:
+        """Start the value function (weights and observation normaliser) from another run's critic (state, from
+        checkpoints.critic_state(source)), e.g. phase 3 from its phase-2 run, so the first updates do not rest
+        on a random baseline."""
         own = self.alg.critic.state_dict()
         if {k: v.shape for k, v in state.items()} != {k: v.shape for k, v in own.items()}:
-            raise CheckpointError(f"the critic in '{path}' has other layer sizes than this task's critic")
+            raise CheckpointError(f"the critic in '{source}' has other layer sizes than this task's critic")
         self.alg.critic.load_state_dict(state)
 
 
