@@ -10,11 +10,16 @@ Reward and observation terms stay plain torch functions (the part researchers ed
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import torch
 import warp as wp
 
 from hiercpg.math import quat_from_euler, quat_rotate_inverse, quat_to_euler, wrap_to_pi, yaw_rotate
 from hiercpg.sim.torch_ops import launch
+
+if TYPE_CHECKING:  # the configs import the state module, which imports this one
+    from hiercpg.envs.config import InitStateCfg
 
 TRUNK_COLUMNS = 12
 """base_lin_vel_b (3), projected_gravity_b (3), base_euler (3), base_displacement_b (3)."""
@@ -87,6 +92,15 @@ def trunk_state_reference(
 
 RESET_NOISE_COLUMNS = 23
 """x, y, yaw, roll, pitch, 12 joint angles, linear velocity (3), angular velocity (3): uniform noise, scaled."""
+
+
+def reset_noise_scale(init: InitStateCfg, device: str) -> torch.Tensor:
+    """(RESET_NOISE_COLUMNS,) half-widths of the reset noise, in the column order the kernel reads."""
+    widths = (
+        [init.xy_range] * 2 + [init.yaw_range] + [init.roll_pitch_range] * 2 + [init.joint_pos_range] * 12
+        + [init.base_lin_vel_range] * 3 + [init.base_ang_vel_range] * 3
+    )  # fmt: skip
+    return torch.tensor(widths, device=device)
 
 
 @wp.kernel

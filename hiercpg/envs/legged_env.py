@@ -19,7 +19,7 @@ from tensordict import TensorDict
 from hiercpg.cpg import LEG_SIDES, inverse_kinematics
 from hiercpg.delays import ObservationDelays
 from hiercpg.envs.config import EnvCfg
-from hiercpg.envs.kernels import RESET_NOISE_COLUMNS, reset_pose
+from hiercpg.envs.kernels import RESET_NOISE_COLUMNS, reset_noise_scale, reset_pose
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.randomization import DomainRandomizer
 from hiercpg.envs.rewards import RewardTable
@@ -104,12 +104,7 @@ class LeggedEnv(VecEnv):
             grid = torch.cartesian_prod(torch.tensor(cfg.height_scan.x), torch.tensor(cfg.height_scan.y))
             self._scan_points_b = grid.to(device)  # (P, 2), x-major
 
-        init = cfg.init_state
-        self._reset_noise_scale = torch.tensor(
-            [init.xy_range] * 2 + [init.yaw_range] + [init.roll_pitch_range] * 2 + [init.joint_pos_range] * 12
-            + [init.base_lin_vel_range] * 3 + [init.base_ang_vel_range] * 3,
-            device=device,
-        )  # fmt: skip
+        self._reset_noise_scale = reset_noise_scale(cfg.init_state, device)
         self.randomizer = DomainRandomizer(cfg.randomization, self.sim, self.cpg, self.dt)
         self.sim.set_substeps(
             lambda: self.cpg.substep(self.sim.data.qpos, self.sim.data.qvel, self.sim.data.ctrl), cfg.decimation
