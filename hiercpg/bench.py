@@ -12,8 +12,9 @@ Rows, for each num_envs (same compiled robot model, same device):
   env          our env.step with random actions (CPG + IK + PD kernel, observations, rewards, resets),
                once per variant: eager torch, "captured" (the torch blocks replayed as CUDA graphs),
                "compiled" (torch.compile'd blocks, then captured).
-  train        rsl_rl PPO iterations (rollout + update), counted in policy steps, with the collection and
-               learning seconds per iteration.
+  train        PPO iterations (rollout + update), counted in policy steps, with the collection and
+               learning seconds per iteration; one row per --ppo class (ours, whose update reads the GPU
+               once, and rsl_rl's).
   cold         (with --cold_start) seconds from launching train.py to its first finished iteration with
                empty kernel caches (warp's and torch.compile's)
 Physics steps/s = policy steps/s x decimation.
@@ -36,6 +37,7 @@ import torch
 
 from hiercpg import ROOT_DIR
 from hiercpg.cli import ArgumentParser, fail, positive_int
+from hiercpg.rl.config import PpoCfg
 
 VARIANTS = {"eager": (False, False), "captured": (True, False), "compiled": (True, True)}
 """Env step variants: (replay the torch blocks as CUDA graphs, torch.compile them first)."""
@@ -190,6 +192,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
         choices=list(VARIANTS),
         help="env step variants (one env and train row each); default: all three on a GPU, eager on a CPU",
     )
+    parser.add_argument(
+        "--ppo",
+        nargs="+",
+        default=[PpoCfg.class_name, "PPO"],
+        help="PPO classes of the train rows (default: ours, sync-free, and rsl_rl's)",
+    )
     args = parser.parse_args(argv)
     from hiercpg.registry import get_task
     from hiercpg.sim import resolve_device
@@ -229,9 +237,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 emit(bench_physics(env, steps))
             env_row = bench_env(env, steps)
             env_row["ratio_to_raw"] = round(env_row["policy_steps_per_s"] / raw["policy_steps_per_s"], 3)
-            train_row = bench_train(env, task.make_train_cfg(), task.name, args.train_iterations)
-            for row in (env_row, train_row):
-                emit({**row, "variant": variant})
+            emit({**env_row, "variant": variant})
+            for ppo in args.ppo:
+                base = task.make_train_cfg()
+                train_cfg = dataclasses.replace(base, algorithm=dataclasses.replace(base.algorithm, class_name=ppo))
+                emit({**bench_train(env, train_cfg, task.name, args.train_iterations), "variant": variant, "ppo": ppo})
             del env
             gc.collect()  # the env's graphs and warp arrays, before the next env takes the memory
     if args.cold_start:

@@ -22,6 +22,9 @@ class PpoCfg:
     schedule: str = "adaptive"
     max_grad_norm: float = 1.0
     use_clipped_value_loss: bool = True
+    class_name: str = "hiercpg.rl.ppo:SyncFreePPO"
+    """rsl_rl's PPO with an update that reads the GPU once, not ~5 times per minibatch (same arithmetic;
+    hiercpg/rl/ppo.py); "PPO" for rsl_rl's own."""
 
 
 @dataclass(frozen=True)
@@ -97,7 +100,7 @@ class TrainCfg:
             "check_for_nan": self.check_for_nan,
             "tf32": self.tf32,
             "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
-            "algorithm": {"class_name": "PPO", **asdict(self.algorithm)},
+            "algorithm": asdict(self.algorithm),
             "actor": actor,
             "critic": critic,
         }

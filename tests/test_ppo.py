@@ -1,0 +1,98 @@
+"""SyncFreePPO does rsl_rl's PPO update (same losses, parameters and adaptive learning rate) without host reads."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+import torch
+from rsl_rl.algorithms import PPO
+from rsl_rl.models import MLPModel
+from rsl_rl.storage import RolloutStorage
+from tensordict import TensorDict
+
+from hiercpg.rl.ppo import SyncFreePPO
+
+NUM_ENVS, STEPS, NUM_OBS, NUM_ACTIONS = 16, 6, 10, 4
+GROUPS = {"actor": ["policy"], "critic": ["policy"]}
+
+
+def _algorithm(cls: type[PPO], device: str, **changes: object) -> PPO:
+    torch.manual_seed(0)
+    obs = TensorDict({"policy": torch.zeros(NUM_ENVS, NUM_OBS, device=device)}, batch_size=[NUM_ENVS])
+    distribution = {"class_name": "GaussianDistribution", "init_std": 1.0, "std_type": "scalar"}
+    actor = MLPModel(obs, GROUPS, "actor", NUM_ACTIONS, (32, 32), obs_normalization=True, distribution_cfg=distribution)
+    critic = MLPModel(obs, GROUPS, "critic", 1, (32, 32), obs_normalization=True)
+    storage = RolloutStorage("rl", NUM_ENVS, STEPS, obs, [NUM_ACTIONS], device)
+    return cls(actor.to(device), critic.to(device), storage, device=device, **changes)
+
+
+def _rollout_and_update(alg: PPO, seed: int, device: str = "cpu") -> dict[str, float]:
+    """The same random rollout for every algorithm given the same seed, then one update."""
+    generator = torch.Generator().manual_seed(seed)
+    alg.train_mode()
+    for _ in range(STEPS):
+        obs = TensorDict({"policy": torch.randn(NUM_ENVS, NUM_OBS, generator=generator).to(device)}, [NUM_ENVS])
+        torch.manual_seed(seed)  # the actions' sampling noise
+        alg.act(obs)
+        rewards = torch.randn(NUM_ENVS, generator=generator).to(device)
+        dones = (torch.rand(NUM_ENVS, generator=generator) < 0.1).to(device)
+        alg.process_env_step(obs, rewards, dones, {"time_outs": dones & (rewards > 0)})
+    alg.compute_returns(obs)
+    torch.manual_seed(seed)  # the minibatch permutation
+    return alg.update()
+
+
+def _parameters(alg: PPO) -> torch.Tensor:
+    return torch.cat([p.detach().flatten() for p in [*alg.actor.parameters(), *alg.critic.parameters()]])
+
+
+@pytest.mark.parametrize("desired_kl", [1e-6, 0.01, 10.0])  # the rate falls, does whatever, grows
+def test_the_update_matches_rsl_rl_ppo(desired_kl: float) -> None:
+    ours, theirs = _algorithm(SyncFreePPO, "cpu", desired_kl=desired_kl), _algorithm(PPO, "cpu", desired_kl=desired_kl)
+    assert torch.equal(_parameters(ours), _parameters(theirs))
+    for iteration in range(3):
+        our_losses, their_losses = _rollout_and_update(ours, iteration), _rollout_and_update(theirs, iteration)
+        assert our_losses.keys() == their_losses.keys()
+        for key in their_losses:
+            assert our_losses[key] == pytest.approx(their_losses[key], rel=1e-4, abs=1e-6), key
+        assert ours.learning_rate == pytest.approx(theirs.learning_rate, rel=1e-5)
+        assert torch.allclose(_parameters(ours), _parameters(theirs), rtol=1e-4, atol=1e-5)
+        assert torch.equal(ours.actor.obs_normalizer.mean, theirs.actor.obs_normalizer.mean)
+    if desired_kl != 0.01:  # the schedule moved the rate, and both moved it the same way
+        assert ours.learning_rate != pytest.approx(1e-3)
+
+
+def test_a_resume_from_an_rsl_rl_checkpoint_keeps_the_rate_on_the_device(tmp_path: Path) -> None:
+    theirs = _algorithm(PPO, "cpu", desired_kl=1e-6)
+    _rollout_and_update(theirs, 0)
+    ours = _algorithm(SyncFreePPO, "cpu", desired_kl=1e-6)
+    ours.load(copy.deepcopy(theirs.save()), None, True)
+    assert ours.learning_rate == pytest.approx(theirs.learning_rate)
+    assert all(group["lr"] is ours._lr for group in ours.optimizer.param_groups)
+    _rollout_and_update(ours, 1)
+    _rollout_and_update(theirs, 1)
+    assert torch.allclose(_parameters(ours), _parameters(theirs), rtol=1e-4, atol=1e-5)
+
+
+def test_other_optimizers_and_extensions_are_refused() -> None:
+    with pytest.raises(ValueError, match="optimizer 'adam' or 'adamw'"):
+        _algorithm(SyncFreePPO, "cpu", optimizer="sgd")
+
+
+@pytest.mark.gpu
+def test_the_update_reads_nothing_back_from_the_gpu() -> None:
+    alg = _algorithm(SyncFreePPO, "cuda")
+    _rollout_and_update(alg, 0, "cuda")  # first update: lazy state and kernels
+    generator = torch.Generator().manual_seed(1)
+    for _ in range(STEPS):
+        obs = TensorDict({"policy": torch.randn(NUM_ENVS, NUM_OBS, generator=generator).cuda()}, [NUM_ENVS])
+        alg.act(obs)
+        alg.process_env_step(obs, torch.zeros(NUM_ENVS).cuda(), torch.zeros(NUM_ENVS, dtype=torch.bool).cuda(), {})
+    alg.compute_returns(obs)
+    torch.cuda.set_sync_debug_mode("error")
+    try:
+        alg.update_on_device()
+    finally:
+        torch.cuda.set_sync_debug_mode("default")
