@@ -21,7 +21,7 @@ GROUPS = {"actor": ["policy"], "critic": ["policy"]}
 def _algorithm(cls: type[PPO], device: str, **changes: object) -> PPO:
     torch.manual_seed(0)
     obs = TensorDict({"policy": torch.zeros(NUM_ENVS, NUM_OBS, device=device)}, batch_size=[NUM_ENVS])
-    distribution = {"class_name": "GaussianDistribution", "init_std": 1.0, "std_type": "scalar"}
+    distribution = {"class_name": "hiercpg.rl.distribution:SyncFreeGaussian", "init_std": 1.0, "std_type": "scalar"}
     actor = MLPModel(obs, GROUPS, "actor", NUM_ACTIONS, (32, 32), obs_normalization=True, distribution_cfg=distribution)
     critic = MLPModel(obs, GROUPS, "critic", 1, (32, 32), obs_normalization=True)
     storage = RolloutStorage("rl", NUM_ENVS, STEPS, obs, [NUM_ACTIONS], device)
@@ -85,14 +85,30 @@ def test_other_optimizers_and_extensions_are_refused() -> None:
 def test_the_update_reads_nothing_back_from_the_gpu() -> None:
     alg = _algorithm(SyncFreePPO, "cuda")
     _rollout_and_update(alg, 0, "cuda")  # first update: lazy state and kernels
-    generator = torch.Generator().manual_seed(1)
-    for _ in range(STEPS):
-        obs = TensorDict({"policy": torch.randn(NUM_ENVS, NUM_OBS, generator=generator).cuda()}, [NUM_ENVS])
-        alg.act(obs)
-        alg.process_env_step(obs, torch.zeros(NUM_ENVS).cuda(), torch.zeros(NUM_ENVS, dtype=torch.bool).cuda(), {})
-    alg.compute_returns(obs)
+    obs = TensorDict({"policy": torch.randn(NUM_ENVS, NUM_OBS, device="cuda")}, [NUM_ENVS])
+    rewards, dones = torch.zeros(NUM_ENVS, device="cuda"), torch.zeros(NUM_ENVS, dtype=torch.bool, device="cuda")
     torch.cuda.set_sync_debug_mode("error")
-    try:
+    try:  # the rollout's sampling and the whole update
+        for _ in range(STEPS):
+            alg.act(obs)
+            alg.process_env_step(obs, rewards, dones, {"time_outs": dones})
+        alg.compute_returns(obs)
         alg.update_on_device()
     finally:
         torch.cuda.set_sync_debug_mode("default")
+
+
+def test_the_sync_free_gaussian_samples_the_same_distribution() -> None:
+    from rsl_rl.modules.distribution import GaussianDistribution
+
+    from hiercpg.rl.distribution import SyncFreeGaussian
+
+    torch.manual_seed(0)
+    ours, theirs = SyncFreeGaussian(3, init_std=0.5), GaussianDistribution(3, init_std=0.5)
+    mean = torch.tensor([[0.0, 1.0, -2.0]]).expand(200_000, 3)
+    ours.update(mean)
+    theirs.update(mean)
+    a, b = ours.sample(), theirs.sample()
+    assert torch.allclose(a.mean(0), b.mean(0), atol=0.01) and torch.allclose(a.mean(0), mean[0], atol=0.01)
+    assert torch.allclose(a.std(0), torch.full((3,), 0.5), atol=0.01)
+    assert not a.requires_grad

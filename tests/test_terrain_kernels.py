@@ -154,17 +154,19 @@ def test_kernels_on_cuda_match_the_reference_eagerly_and_inside_a_captured_graph
         terrain.place_boxes(torch.cat([points[:, 0], torch.ones(NUM_ENVS, 1, device="cuda")], dim=1))
         return terrain.heights(points)
 
-    graph = TorchGraph(block, enabled=True)
-    for _ in range(4):  # eager warm-up, capture, then replays of fresh inputs written in place
-        points.copy_(torch.rand(NUM_ENVS, 50, 2, device="cuda") * 20.0 - 1.0)
-        heights = graph()
-        torch.cuda.synchronize()
-        assert torch.equal(heights, reference_heights(terrain, points))
-        base = torch.cat([points[:, 0], torch.ones(NUM_ENVS, 1, device="cuda")], dim=1)
-        c = terrain.cfg
-        expected = reference.box_positions(
-            terrain.columns, base, c.window_columns, c.courses.column_length, c.window_behind, c.half_width,
-            c.box_half_height, PARKED_Z,
-        )  # fmt: skip
-        assert torch.equal(geom_xpos[:, : 2 * c.window_columns], expected)
-    assert graph.captured
+    # CUDA graphs are captured on a side stream (the env's torch runs on warp's stream); kernels follow it.
+    with torch.cuda.stream(torch.cuda.Stream()):
+        graph = TorchGraph(block, enabled=True)
+        for _ in range(4):  # eager warm-up, capture, then replays of fresh inputs written in place
+            points.copy_(torch.rand(NUM_ENVS, 50, 2, device="cuda") * 20.0 - 1.0)
+            heights = graph()
+            torch.cuda.synchronize()
+            assert torch.equal(heights, reference_heights(terrain, points))
+            base = torch.cat([points[:, 0], torch.ones(NUM_ENVS, 1, device="cuda")], dim=1)
+            c = terrain.cfg
+            expected = reference.box_positions(
+                terrain.columns, base, c.window_columns, c.courses.column_length, c.window_behind, c.half_width,
+                c.box_half_height, PARKED_Z,
+            )  # fmt: skip
+            assert torch.equal(geom_xpos[:, : 2 * c.window_columns], expected)
+        assert graph.captured

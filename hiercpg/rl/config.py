@@ -81,7 +81,7 @@ class TrainCfg:
             "activation": self.policy.activation,
             "obs_normalization": self.policy.obs_normalization,
             "distribution_cfg": {
-                "class_name": "GaussianDistribution",
+                "class_name": "hiercpg.rl.distribution:SyncFreeGaussian",
                 "init_std": self.policy.init_std,
                 "std_range": (1e-3, self.policy.max_std),
                 "std_type": "scalar",
