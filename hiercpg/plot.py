@@ -1,9 +1,10 @@
 """Plot training curves from a run's TensorBoard events.
 
-    python -m hiercpg.plot RUN_DIR [RUN_DIR ...] --out curve.png [--tags Train/mean_reward ...]
+    python -m hiercpg.plot RUN_DIR [RUN_DIR ...] --out curve.png [--tags Train/mean_reward ...] [--side_by_side]
 
 Several run folders (a run and its resumed continuations) are drawn as segments over the iteration
-axis, a dotted line where each resumed run starts. rsl_rl's episode statistics (Train/*, Episode_*)
+axis, a dotted line where each resumed run starts; with --side_by_side they are separate runs compared
+over the same iterations. rsl_rl's episode statistics (Train/*, Episode_*)
 restart with the process and ramp up from zero over the first episode, so a resumed run's first episode
 length of them (from its config.json) is left out.
 """
@@ -77,14 +78,16 @@ def main(argv: list[str] | None = None) -> Path:
     parser.add_argument("--tags", nargs="+", default=list(DEFAULT_TAGS))
     parser.add_argument("--title", default="")
     parser.add_argument("--one_axis", action="store_true", help="all tags on one panel (e.g. the levels per type)")
+    parser.add_argument("--side_by_side", action="store_true", help="the runs are separate runs, not one lineage")
     parser.add_argument("--ylim", type=float, nargs=2, metavar=("LOW", "HIGH"), help="y range of every panel")
     args = parser.parse_args(argv)
     for run in args.runs:
         if not run.is_dir():
             fail(f"run folder '{run}' does not exist")
     runs = [read_scalars(run, args.tags) for run in args.runs]
-    resumed_at = [min((series[0][0] for series in run.values() if series), default=None) for run in runs[1:]]
-    for path, run in list(zip(args.runs, runs, strict=True))[1:]:
+    continuations = [] if args.side_by_side else list(zip(args.runs, runs, strict=True))[1:]
+    resumed_at = [min((series[0][0] for series in run.values() if series), default=None) for _, run in continuations]
+    for path, run in continuations:
         skip = episode_iterations(path)
         for tag in run:
             if tag.startswith(EPISODE_TAG_PREFIXES):

@@ -74,3 +74,30 @@ def test_axis_labels_say_what_a_tag_counts() -> None:
     assert plot.axis_label(["Episode_Reward/linear_velocity"], False) == "linear_velocity [episode sum / s]"
     assert plot.axis_label(["Curriculum/level_gaps", "Curriculum/level_uneven"], True) == "value [row]"
     assert plot.axis_label(["Policy/mean_std"], False) == "mean_std"
+
+
+def test_side_by_side_runs_keep_every_point_and_get_one_colour_each(tmp_path: Path, monkeypatch) -> None:
+    import json
+
+    runs = []
+    for name in ("captured", "compiled"):
+        writer = SummaryWriter(str(tmp_path / name))
+        for step in range(30):
+            writer.add_scalar("Train/mean_reward", float(step), step)
+        writer.close()
+        env = {"episode_length_s": 20.0, "physics_dt": 0.001, "decimation": 10}
+        (tmp_path / name / "config.json").write_text(json.dumps({"env": env, "train": {"num_steps_per_env": 100}}))
+        runs.append(str(tmp_path / name))
+    drawn = []
+    import matplotlib.axes
+
+    original = matplotlib.axes.Axes.plot
+
+    def recording_plot(self, *args, **kwargs):
+        drawn.append((kwargs.get("color"), kwargs.get("label"), list(args[0])))
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.axes.Axes, "plot", recording_plot)
+    plot.main([*runs, "--out", str(tmp_path / "ab.png"), "--tags", "Train/mean_reward", "--side_by_side"])
+    # Both from iteration 0 (a lineage would drop the second run's first episode, 20 iterations here).
+    assert drawn == [("C0", "captured", list(range(30))), ("C1", "compiled", list(range(30)))]
