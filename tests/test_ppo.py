@@ -88,12 +88,12 @@ def test_the_update_reads_nothing_back_from_the_gpu() -> None:
     obs = TensorDict({"policy": torch.randn(NUM_ENVS, NUM_OBS, device="cuda")}, [NUM_ENVS])
     rewards, dones = torch.zeros(NUM_ENVS, device="cuda"), torch.zeros(NUM_ENVS, dtype=torch.bool, device="cuda")
     torch.cuda.set_sync_debug_mode("error")
-    try:  # the rollout's sampling and the whole update
+    try:  # the rollout's sampling and every minibatch of the update
         for _ in range(STEPS):
             alg.act(obs)
             alg.process_env_step(obs, rewards, dones, {"time_outs": dones})
         alg.compute_returns(obs)
-        alg.update_on_device()
+        alg.optimise_minibatches()
     finally:
         torch.cuda.set_sync_debug_mode("default")
 

@@ -50,7 +50,20 @@ class SyncFreePPO(PPO):
         return {"value": value, "surrogate": surrogate, "entropy": entropy}
 
     def update_on_device(self) -> torch.Tensor:
-        """The update without any host read: (mean value loss, surrogate loss, entropy, learning rate after)."""
+        """The update without a host read: (mean value loss, surrogate loss, entropy, learning rate after).
+
+        Apart from the minibatches, rsl_rl's observation normalisers each copy their batch size to the GPU
+        (two small copies per update)."""
+        sums = self.optimise_minibatches()
+        obs = self.storage.observations.flatten(0, 1)
+        self.actor.update_normalization(obs)
+        self.critic.update_normalization(obs)
+        self.storage.clear()
+        return torch.cat([sums / (self.num_learning_epochs * self.num_mini_batches), self._lr.view(1)])
+
+    def optimise_minibatches(self) -> torch.Tensor:
+        """PPO's epochs over the stored rollout, queued without waiting: the summed (value loss, surrogate
+        loss, entropy) of all minibatches."""
         sums = torch.zeros(3, device=self.device)
         batches = self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs)
         for batch in batches:
@@ -63,11 +76,7 @@ class SyncFreePPO(PPO):
             torch.nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
             self.optimizer.step()
             sums += losses.detach()
-        obs = self.storage.observations.flatten(0, 1)
-        self.actor.update_normalization(obs)
-        self.critic.update_normalization(obs)
-        self.storage.clear()
-        return torch.cat([sums / (self.num_learning_epochs * self.num_mini_batches), self._lr.view(1)])
+        return sums
 
     def _losses(self, batch: RolloutStorage.Batch) -> tuple[torch.Tensor, torch.Tensor]:
         """((value loss, surrogate loss, mean entropy), the loss to minimise) of one minibatch; adapts the lr."""
