@@ -19,18 +19,24 @@ def write_run(folder: Path, steps: range) -> Path:
     return folder
 
 
-def test_a_lineage_is_one_coloured_series_per_tag_on_one_axis(tmp_path: Path, monkeypatch) -> None:
-    runs = [write_run(tmp_path / "a", range(0, 5)), write_run(tmp_path / "b", range(5, 10))]
-    drawn = []
+@pytest.fixture
+def drawn(monkeypatch) -> list[tuple[str | None, str | None, list]]:
+    """(colour, label, x values) of every line the plot draws, in order."""
     import matplotlib.axes
 
+    lines = []
     original = matplotlib.axes.Axes.plot
 
     def recording_plot(self, *args, **kwargs):
-        drawn.append((kwargs.get("color"), kwargs.get("label"), list(args[0])))
+        lines.append((kwargs.get("color"), kwargs.get("label"), list(args[0])))
         return original(self, *args, **kwargs)
 
     monkeypatch.setattr(matplotlib.axes.Axes, "plot", recording_plot)
+    return lines
+
+
+def test_a_lineage_is_one_coloured_series_per_tag_on_one_axis(tmp_path: Path, drawn: list) -> None:
+    runs = [write_run(tmp_path / "a", range(0, 5)), write_run(tmp_path / "b", range(5, 10))]
     tags = ["Curriculum/level_stairs_up", "Curriculum/level_gaps"]
     out = plot.main([*map(str, runs), "--out", str(tmp_path / "levels.png"), "--one_axis", "--tags", *tags])
     assert out.stat().st_size > 0
@@ -76,7 +82,7 @@ def test_axis_labels_say_what_a_tag_counts() -> None:
     assert plot.axis_label(["Policy/mean_std"], False) == "mean_std"
 
 
-def test_side_by_side_runs_keep_every_point_and_get_one_colour_each(tmp_path: Path, monkeypatch) -> None:
+def test_side_by_side_runs_keep_every_point_and_get_one_colour_each(tmp_path: Path, drawn: list) -> None:
     import json
 
     runs = []
@@ -88,16 +94,6 @@ def test_side_by_side_runs_keep_every_point_and_get_one_colour_each(tmp_path: Pa
         env = {"episode_length_s": 20.0, "physics_dt": 0.001, "decimation": 10}
         (tmp_path / name / "config.json").write_text(json.dumps({"env": env, "train": {"num_steps_per_env": 100}}))
         runs.append(str(tmp_path / name))
-    drawn = []
-    import matplotlib.axes
-
-    original = matplotlib.axes.Axes.plot
-
-    def recording_plot(self, *args, **kwargs):
-        drawn.append((kwargs.get("color"), kwargs.get("label"), list(args[0])))
-        return original(self, *args, **kwargs)
-
-    monkeypatch.setattr(matplotlib.axes.Axes, "plot", recording_plot)
     plot.main([*runs, "--out", str(tmp_path / "ab.png"), "--tags", "Train/mean_reward", "--side_by_side"])
     # Both from iteration 0 (a lineage would drop the second run's first episode, 20 iterations here).
     assert drawn == [("C0", "captured", list(range(30))), ("C1", "compiled", list(range(30)))]
