@@ -10,8 +10,8 @@ import warp as wp
 _wrapped_streams: dict[int, wp.Stream] = {}
 
 
-def _warp_stream(device: torch.device) -> wp.Stream:
-    """Warp's handle on torch's current stream on `device`.
+def _warp_stream(device: torch.device, wp_device: wp.Device) -> wp.Stream:
+    """Warp's handle on torch's current stream on `device` (warp's `wp_device`).
 
     A warp Stream made from a torch stream unregisters that CUDA stream from warp when it is garbage
     collected, even when it is warp's own device stream (which the simulation gives torch): warp's next
@@ -19,7 +19,7 @@ def _warp_stream(device: torch.device) -> wp.Stream:
     torch stream is wrapped once and kept.
     """
     torch_stream = torch.cuda.current_stream(device)
-    own = wp.get_stream(wp.device_from_torch(device))
+    own = wp.get_stream(wp_device)
     if torch_stream.cuda_stream == own.cuda_stream:
         return own
     if torch_stream.cuda_stream not in _wrapped_streams:
@@ -32,5 +32,6 @@ def launch(kernel: wp.Kernel, dim: tuple[int, ...], inputs: list, device: torch.
     `inputs` are handed over as zero-copy warp arrays (contiguous float32/int32 expected)."""
     wp.init()  # a no-op once warp runs (the simulation starts it)
     args = [wp.from_torch(a) if isinstance(a, torch.Tensor) else a for a in inputs]
-    stream = _warp_stream(device) if device.type == "cuda" else None
-    wp.launch(kernel, dim=dim, inputs=args, device=wp.device_from_torch(device), stream=stream)
+    wp_device = wp.device_from_torch(device)
+    stream = _warp_stream(device, wp_device) if device.type == "cuda" else None
+    wp.launch(kernel, dim=dim, inputs=args, device=wp_device, stream=stream)
