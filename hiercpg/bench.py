@@ -83,13 +83,13 @@ def bench_raw(env, steps: int, on_terrain: bool = False) -> dict:
     sim.set_substeps(lambda: None, cfg.decimation)
     seconds = _time_steps(sim.step, steps, env.device)
     name = "raw_terrain" if on_terrain else "raw_flat"
-    return _row(name, env, steps * env.num_envs / seconds, contacts=sim.contacts_per_world(), graph=sim.uses_graph)
+    return _row(name, env, steps * env.num_envs / seconds, graph=sim.uses_graph, **_physics_load(sim))
 
 
 def bench_physics(env, steps: int) -> dict:
     """The env's physics graph alone (no torch work around it), from the env's current state."""
     seconds = _time_steps(env.sim.step, steps, env.device)
-    return _row("physics", env, steps * env.num_envs / seconds, graph=env.sim.uses_graph)
+    return _row("physics", env, steps * env.num_envs / seconds, graph=env.sim.uses_graph, **_physics_load(env.sim))
 
 
 def _time_steps(step, steps: int, device: str) -> float:
@@ -107,9 +107,15 @@ def bench_env(env, steps: int) -> dict:
     """env.step with uniform random actions."""
     actions = torch.empty(env.num_envs, env.num_actions, device=env.device)
     seconds = _time_steps(lambda: env.step(actions.uniform_(-4.0, 4.0)), steps, env.device)
-    return _row(
-        "env", env, steps * env.num_envs / seconds, contacts=env.sim.contacts_per_world(), graph=env.sim.uses_graph
-    )
+    return _row("env", env, steps * env.num_envs / seconds, graph=env.sim.uses_graph, **_physics_load(env.sim))
+
+
+def _physics_load(sim) -> dict:
+    """What the engine's cost depends on, in the state the timed steps left."""
+    return {
+        "contacts": round(sim.contacts_per_world(), 3),
+        "solver_iterations": round(sim.solver_iterations_per_world(), 3),
+    }
 
 
 def bench_train(env, train_cfg, task: str, iterations: int) -> dict:

@@ -225,6 +225,11 @@ class Simulation:
         adr = int(self.mj_model.sensor_adr[sid])
         return slice(adr, adr + int(self.mj_model.sensor_dim[sid]))
 
+    def solver_iterations_per_world(self) -> float:
+        """Mean constraint-solver iterations of the last substep per world (synchronizes the device): what
+        the physics' cost depends on besides the contact count."""
+        return float(np.asarray(self.data.solver_niter.numpy()).mean())
+
     def contacts_per_world(self) -> float:
         """Mean number of active contacts per world (synchronizes the device)."""
         return float(np.asarray(self.data.nacon.numpy()).sum()) / self.num_envs

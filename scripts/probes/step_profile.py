@@ -69,6 +69,9 @@ def main() -> None:
     names = set(stages(env))
     per_stage: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
     ranges = [(e.name, e.time_range.start, e.time_range.end) for e in prof.events() if e.name in names]
+    wall_us = collections.Counter()  # each stage's range, launch gaps and syncs included
+    for name, begin, end in ranges:
+        wall_us[name] += end - begin
     for event in prof.events():
         if on_gpu:
             is_kernel = event.device_type.name == "CUDA"
@@ -87,8 +90,15 @@ def main() -> None:
         stage_ms = sum(kernels.values()) / args.steps / 1e3
         total += stage_ms
         top = ", ".join(f"{k[:48]} {v / args.steps:.0f} us" for k, v in kernels.most_common(args.top))
-        print(f"  {stage_ms:7.3f} ms  {len(kernels):3d} distinct kernels  {name}: {top}")
+        wall_ms = wall_us[name] / args.steps / 1e3
+        print(f"  {stage_ms:7.3f} ms ({wall_ms:6.3f} wall)  {len(kernels):3d} distinct kernels  {name}: {top}")
     print(f"  {total:7.3f} ms  device time of the stages per policy step")
+    # The physics' cost depends on the state: solver iterations and contacts of the worlds the env made.
+    niter = env.sim.data.solver_niter.numpy()
+    print(
+        f"  solver iterations per world (last substep): mean {niter.mean():.2f}, max {niter.max()}; "
+        f"contacts per world {env.sim.contacts_per_world():.2f}"
+    )
 
 
 if __name__ == "__main__":
