@@ -27,6 +27,7 @@ import dataclasses
 import gc
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -168,7 +169,10 @@ def bench_cold_start(task: str, num_envs: int, device: str) -> dict:
         seconds = time.perf_counter() - start
     if result.returncode != 0:
         raise RuntimeError(f"cold-start run failed: {result.stderr.strip().splitlines()[-1:]}")
-    return {"row": "cold", "num_envs": num_envs, "seconds_to_first_iteration": round(seconds, 1)}
+    # train.py says when the env and runner were ready ("... s after launch"): the rest is the first iteration.
+    ready = re.search(r"\(([0-9.]+) s after launch", result.stdout)
+    split = {"seconds_to_ready": float(ready.group(1))} if ready else {}
+    return {"row": "cold", "num_envs": num_envs, "seconds_to_first_iteration": round(seconds, 1), **split}
 
 
 def _row(kind: str, env, policy_steps_per_s: float, **extra: object) -> dict:
