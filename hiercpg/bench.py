@@ -8,7 +8,11 @@ Rows, for each num_envs (same compiled robot model, same device):
                motors replaced by position servos holding the nominal stance (Kp, Kd of the task): the
                engine's own cost for this robot, standing. Every ratio_to_raw divides by this row.
   raw_terrain  the same on the task's terrain (curriculum tasks only): what the terrain costs the engine.
-  physics      the env's own physics graph alone (CPG + IK + PD kernel + mujoco_warp.step, decimation x).
+  physics      the env's own physics graph alone (CPG + IK + PD kernel + mujoco_warp.step, decimation x),
+               from the standing start.
+  physics_in_env  the device time of that graph inside the env row's steps (random actions: falls, resets,
+               more solver iterations): the engine's cost under the env's load; ratio_to_physics_in_env of
+               the env row is then the share the torch work around it leaves.
   env          our env.step with random actions (CPG + IK + PD kernel, observations, rewards, resets),
                once per variant: eager torch, "captured" (the torch blocks replayed as CUDA graphs),
                "compiled" (torch.compile'd blocks, then captured).
@@ -109,6 +113,36 @@ def bench_env(env, steps: int) -> dict:
     actions = torch.empty(env.num_envs, env.num_actions, device=env.device)
     seconds = _time_steps(lambda: env.step(actions.uniform_(-4.0, 4.0)), steps, env.device)
     return _row("env", env, steps * env.num_envs / seconds, graph=env.sim.uses_graph, **_physics_load(env.sim))
+
+
+def bench_physics_in_env(env, steps: int) -> dict:
+    """Device time of the env's physics graph inside env.step with random actions: the engine's cost under
+    the load the env makes (falls, resets, flailing legs need more solver iterations than standing robots)."""
+    actions = torch.empty(env.num_envs, env.num_actions, device=env.device)
+    physics = env.sim.step
+    on_gpu = env.device.startswith("cuda")
+    spans = []
+
+    def timed_physics() -> None:  # CUDA events: timing without waiting for the GPU inside the step
+        if not on_gpu:
+            start = time.perf_counter()
+            physics()
+            spans.append(time.perf_counter() - start)
+            return
+        begin, end = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
+        begin.record()
+        physics()
+        end.record()
+        spans.append((begin, end))
+
+    env.sim.step = timed_physics
+    try:
+        _time_steps(lambda: env.step(actions.uniform_(-4.0, 4.0)), steps, env.device)
+    finally:
+        del env.sim.step  # the instance attribute; the class's method again
+    timed = spans[-steps:]
+    seconds = sum(b.elapsed_time(e) / 1e3 for b, e in timed) if on_gpu else sum(timed)
+    return _row("physics_in_env", env, steps * env.num_envs / seconds, graph=env.sim.uses_graph)
 
 
 def _physics_load(sim) -> dict:
@@ -247,7 +281,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 emit(bench_physics(env, steps))
             env_row = bench_env(env, steps)
             env_row["ratio_to_raw"] = round(env_row["policy_steps_per_s"] / raw["policy_steps_per_s"], 3)
+            loaded = bench_physics_in_env(env, steps)
+            env_row["ratio_to_physics_in_env"] = round(env_row["policy_steps_per_s"] / loaded["policy_steps_per_s"], 3)
             emit({**env_row, "variant": variant})
+            emit({**loaded, "variant": variant})
             for ppo in args.ppo:
                 base = task.make_train_cfg()
                 train_cfg = dataclasses.replace(base, algorithm=dataclasses.replace(base.algorithm, class_name=ppo))
