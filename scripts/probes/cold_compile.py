@@ -24,16 +24,19 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=0, help="0: lazy (the default behaviour)")
     parser.add_argument("--task", default="a1_spinal")
     parser.add_argument("--device", default="cpu")
+    parser.add_argument("--num_envs", type=int, default=8)
     args = parser.parse_args()
     wp.config.quiet = True
+    print(f"imports (torch, warp, mujoco_warp, hiercpg): {time.perf_counter() - started:.1f} s", flush=True)
     task = get_task(args.task)
     if args.workers:
         wp.init()
         wp.force_load(device=args.device, max_workers=args.workers)
         print(f"parallel preload of every warp module: {time.perf_counter() - started:.1f} s", flush=True)
-    cfg = dataclasses.replace(task.make_env_cfg(), num_envs=8)
+    cfg = dataclasses.replace(task.make_env_cfg(), num_envs=args.num_envs)
     env = task.env_class(cfg, args.device)
-    env.step(torch.zeros(8, env.num_actions, device=args.device))
+    print(f"env built (first physics step and graph captures): {time.perf_counter() - started:.1f} s", flush=True)
+    env.step(torch.zeros(args.num_envs, env.num_actions, device=args.device))
     print(f"workers={args.workers}: first env step {time.perf_counter() - started:.1f} s after launch", flush=True)
 
 
