@@ -42,7 +42,6 @@ import torch
 
 from hiercpg import ROOT_DIR
 from hiercpg.cli import ArgumentParser, fail, positive_int
-from hiercpg.rl.config import PpoCfg
 
 VARIANTS = {"eager": (False, False), "captured": (True, False), "compiled": (True, True)}
 """Env step variants: (replay the torch blocks as CUDA graphs, torch.compile them first)."""
@@ -239,8 +238,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument(
         "--ppo",
         nargs="+",
-        default=[PpoCfg.class_name, "PPO"],
-        help="PPO classes of the train rows (default: ours, sync-free, and rsl_rl's)",
+        default=["hiercpg.rl.ppo:GraphedPPO", "hiercpg.rl.ppo:SyncFreePPO", "PPO"],
+        help="PPO classes of the train rows (default: ours, graphed and sync-free, and rsl_rl's)",
     )
     args = parser.parse_args(argv)
     from hiercpg.registry import get_task

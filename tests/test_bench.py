@@ -8,14 +8,15 @@ from hiercpg import bench
 def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
     rows = bench.main(["--task", "a1_descending_climb", "--num_envs", "4", "--steps", "2", "--train_iterations", "1"])
     kinds = [row["row"] for row in rows]
-    assert kinds == ["raw_flat", "raw_terrain", "physics", "env", "physics_in_env", "train", "train"]
+    assert kinds == ["raw_flat", "raw_terrain", "physics", "env", "physics_in_env", "train", "train", "train"]
     assert all(row["policy_steps_per_s"] > 0 for row in rows)
     env, loaded, trains = rows[3], rows[4], rows[5:]
     assert env["variant"] == "eager" and env["ratio_to_raw"] > 0
     # The physics inside the env's steps is timed apart from them: a share of the step, not all of it.
     assert env["ratio_to_physics_in_env"] == round(env["policy_steps_per_s"] / loaded["policy_steps_per_s"], 3)
     assert env["solver_iterations"] >= 1.0
-    assert [row["ppo"] for row in trains] == ["hiercpg.rl.ppo:SyncFreePPO", "PPO"]  # ours and rsl_rl's update
+    ours = ["hiercpg.rl.ppo:GraphedPPO", "hiercpg.rl.ppo:SyncFreePPO"]
+    assert [row["ppo"] for row in trains] == [*ours, "PPO"]  # ours and rsl_rl's update
     assert all(row["collect_s"] > 0 and row["learn_s"] > 0 for row in trains)
     assert rows[1]["contacts"] > 0  # the robots stand on their courses' boxes, not in the pit
     assert "row=raw_terrain" in capsys.readouterr().out

@@ -12,7 +12,7 @@ from rsl_rl.models import MLPModel
 from rsl_rl.storage import RolloutStorage
 from tensordict import TensorDict
 
-from hiercpg.rl.ppo import SyncFreePPO
+from hiercpg.rl.ppo import GraphedPPO, SyncFreePPO
 
 NUM_ENVS, STEPS, NUM_OBS, NUM_ACTIONS = 16, 6, 10, 4
 GROUPS = {"actor": ["policy"], "critic": ["policy"]}
@@ -48,9 +48,10 @@ def _parameters(alg: PPO) -> torch.Tensor:
     return torch.cat([p.detach().flatten() for p in [*alg.actor.parameters(), *alg.critic.parameters()]])
 
 
+@pytest.mark.parametrize("cls", [SyncFreePPO, GraphedPPO])  # GraphedPPO: its static-buffer step, eager on a CPU
 @pytest.mark.parametrize("desired_kl", [1e-6, 0.01, 10.0])  # the rate falls, does whatever, grows
-def test_the_update_matches_rsl_rl_ppo(desired_kl: float) -> None:
-    ours, theirs = _algorithm(SyncFreePPO, "cpu", desired_kl=desired_kl), _algorithm(PPO, "cpu", desired_kl=desired_kl)
+def test_the_update_matches_rsl_rl_ppo(desired_kl: float, cls: type[PPO]) -> None:
+    ours, theirs = _algorithm(cls, "cpu", desired_kl=desired_kl), _algorithm(PPO, "cpu", desired_kl=desired_kl)
     assert torch.equal(_parameters(ours), _parameters(theirs))
     for iteration in range(3):
         our_losses, their_losses = _rollout_and_update(ours, iteration), _rollout_and_update(theirs, iteration)
@@ -82,9 +83,27 @@ def test_other_optimizers_and_extensions_are_refused() -> None:
 
 
 @pytest.mark.gpu
-def test_the_update_reads_nothing_back_from_the_gpu() -> None:
-    alg = _algorithm(SyncFreePPO, "cuda")
-    _rollout_and_update(alg, 0, "cuda")  # first update: lazy state and kernels
+def test_the_graphed_update_matches_the_eager_one_on_the_gpu() -> None:
+    torch.backends.cuda.matmul.allow_tf32 = False
+    graphed, eager = _algorithm(GraphedPPO, "cuda"), _algorithm(SyncFreePPO, "cuda")
+    for iteration in range(4):  # eager warm-up, capture, two replays
+        graphed_losses, eager_losses = (
+            _rollout_and_update(graphed, iteration, "cuda"),
+            _rollout_and_update(eager, iteration, "cuda"),
+        )
+        for key in eager_losses:
+            assert graphed_losses[key] == pytest.approx(eager_losses[key], rel=1e-4, abs=1e-6), (iteration, key)
+        assert torch.allclose(_parameters(graphed), _parameters(eager), rtol=1e-4, atol=1e-5), iteration
+    assert graphed._graph is not None  # the last two updates replayed the captured step
+    assert torch.equal(graphed.actor.obs_normalizer._std, eager.actor.obs_normalizer._std)
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("cls", [SyncFreePPO, GraphedPPO])
+def test_the_update_reads_nothing_back_from_the_gpu(cls: type[PPO]) -> None:
+    alg = _algorithm(cls, "cuda")
+    for iteration in range(2):  # lazy state and kernels; GraphedPPO captures in its second update
+        _rollout_and_update(alg, iteration, "cuda")
     obs = TensorDict({"policy": torch.randn(NUM_ENVS, NUM_OBS, device="cuda")}, [NUM_ENVS])
     rewards, dones = torch.zeros(NUM_ENVS, device="cuda"), torch.zeros(NUM_ENVS, dtype=torch.bool, device="cuda")
     torch.cuda.set_sync_debug_mode("error")

@@ -10,6 +10,8 @@ that fused Adam reads, so the CPU queues the whole update ahead of the GPU. The 
 
 from __future__ import annotations
 
+import copy
+
 import torch
 from rsl_rl.algorithms import PPO
 from rsl_rl.storage.rollout_storage import RolloutStorage
@@ -116,3 +118,103 @@ class SyncFreePPO(PPO):
             higher = torch.clamp(self._lr * 1.5, max=1e-2)
             grow = (kl < self.desired_kl / 2.0) & (kl > 0.0)
             self._lr.copy_(torch.where(kl > self.desired_kl * 2.0, lower, torch.where(grow, higher, self._lr)))
+
+
+class GraphedPPO(SyncFreePPO):
+    """SyncFreePPO whose minibatch step (losses, backward, gradient clipping, Adam) replays as one CUDA graph.
+
+    The eager step is a few hundred small kernels per minibatch, each launched from Python: at rsl_rl's
+    sizes the CPU takes longer to issue them than the GPU to run them. Each minibatch is gathered as rsl_rl
+    gathers it and copied into static buffers that the graph reads; the first update runs eagerly (Adam
+    creates its state, cuBLAS its handles), the second captures the step and every later one replays it.
+    On a CPU the same static-buffer step runs eagerly. Multi-GPU training and mixed precision stay eager.
+    """
+
+    def __init__(self, actor, critic, storage, **kwargs) -> None:
+        super().__init__(actor, critic, storage, **kwargs)
+        self._static_batch: RolloutStorage.Batch | None = None
+        self._sums = torch.zeros(3, device=self.device)
+        self._graph: torch.cuda.CUDAGraph | None = None
+        self._captured_tensors: list[tuple[torch.nn.Module, str, torch.Tensor]] = []
+        self._updates = 0
+        self._capture = torch.device(self.device).type == "cuda" and not self.is_multi_gpu
+        self._capture = self._capture and not self.use_mixed_precision
+
+    def _place_learning_rate_on_device(self, learning_rate: float) -> None:
+        super()._place_learning_rate_on_device(learning_rate)
+        self._graph = None  # a new lr tensor and restored optimizer state: capture again
+
+    def optimise_minibatches(self) -> torch.Tensor:
+        self._updates += 1
+        if self._capture and self._updates == 1:
+            return super().optimise_minibatches()  # the warm-up: Adam's state, cuBLAS handles, autograd
+        self._keep_captured_tensors()
+        self._sums.zero_()
+        for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
+            self._load(batch)
+            if not self._capture:
+                self._step()
+            elif self._graph is None:
+                self._graph = self._record()
+                self._graph.replay()  # the capture only recorded the step; this minibatch still needs it
+            else:
+                self._graph.replay()
+        return self._sums.clone()
+
+    def _step(self) -> None:
+        """One minibatch on the static buffers (what the graph records)."""
+        # A shallow copy: per-minibatch advantage normalisation rebinds batch.advantages to a new tensor.
+        losses, loss = self._losses(copy.copy(self._static_batch))
+        self.optimizer.zero_grad(set_to_none=not self._capture)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
+        torch.nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+        self.optimizer.step()
+        self._sums.add_(losses.detach())
+
+    def _record(self) -> torch.cuda.CUDAGraph:
+        for group in self.optimizer.param_groups:
+            group["capturable"] = True  # Adam's step count and lr stay on the device inside a graph
+        self.optimizer.zero_grad(set_to_none=True)  # the graph allocates the gradients it writes
+        graph = torch.cuda.CUDAGraph()
+        with torch.cuda.graph(graph):
+            self._step()
+        self._captured_tensors = [
+            (module, name, tensor)
+            for net in (self.actor, self.critic)
+            for module in net.modules()
+            for name, tensor in [*module.named_buffers(recurse=False), *module.named_parameters(recurse=False)]
+        ]
+        return graph
+
+    def _keep_captured_tensors(self) -> None:
+        """Write tensors that were rebound since the capture back into the ones the graph reads.
+
+        rsl_rl's observation normaliser assigns a new `_std` tensor at every update; the graph would
+        otherwise keep normalising with the one it saw at capture time."""
+        for module, name, captured in self._captured_tensors:
+            current = getattr(module, name)
+            if current is not captured:
+                with torch.no_grad():
+                    captured.copy_(current)
+                setattr(module, name, captured)
+
+    def _load(self, batch: RolloutStorage.Batch) -> None:
+        """Copy a minibatch into the static buffers (made from the first one)."""
+        if self._static_batch is None:
+            self._static_batch = RolloutStorage.Batch(
+                observations=batch.observations.clone(),
+                actions=batch.actions.clone(),
+                values=batch.values.clone(),
+                advantages=batch.advantages.clone(),
+                returns=batch.returns.clone(),
+                old_actions_log_prob=batch.old_actions_log_prob.clone(),
+                old_distribution_params=tuple(p.clone() for p in batch.old_distribution_params),
+            )
+            return
+        static = self._static_batch
+        static.observations.update_(batch.observations)
+        for name in ("actions", "values", "advantages", "returns", "old_actions_log_prob"):
+            getattr(static, name).copy_(getattr(batch, name))
+        for target, source in zip(static.old_distribution_params, batch.old_distribution_params, strict=True):
+            target.copy_(source)
