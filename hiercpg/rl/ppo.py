@@ -11,6 +11,7 @@ that fused Adam reads, so the CPU queues the whole update ahead of the GPU. The 
 from __future__ import annotations
 
 import copy
+import gc
 
 import torch
 from rsl_rl.algorithms import PPO
@@ -177,8 +178,12 @@ class GraphedPPO(SyncFreePPO):
             group["capturable"] = True  # Adam's step count and lr stay on the device inside a graph
         self.optimizer.zero_grad(set_to_none=True)  # the graph allocates the gradients it writes
         graph = torch.cuda.CUDAGraph()
-        with torch.cuda.graph(graph):
-            self._step()
+        gc.disable()  # a finalizer freeing tensors during the capture would corrupt the graph's pool
+        try:
+            with torch.cuda.graph(graph):
+                self._step()
+        finally:
+            gc.enable()
         self._captured_tensors = [
             (module, name, tensor)
             for net in (self.actor, self.critic)
