@@ -22,6 +22,9 @@ from dataclasses import dataclass
 import torch
 import warp as wp
 
+# Forward-only kernels (nothing differentiates through them): no adjoint code, about half the compile.
+wp.set_module_options({"enable_backward": False})
+
 LEG_NAMES = ("FR", "FL", "RR", "RL")
 JOINT_NAMES = tuple(f"{leg}_{part}_joint" for leg in LEG_NAMES for part in ("hip", "thigh", "calf"))
 # Left legs (FL, RL) have their thigh on +y of the hip, right legs (FR, RR) on -y.

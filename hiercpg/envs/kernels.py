@@ -18,6 +18,9 @@ import warp as wp
 from hiercpg.math import quat_from_euler, quat_rotate_inverse, quat_to_euler, wrap_to_pi, yaw_rotate
 from hiercpg.sim.torch_ops import launch
 
+# Forward-only kernels (nothing differentiates through them): no adjoint code, about half the compile.
+wp.set_module_options({"enable_backward": False})
+
 if TYPE_CHECKING:  # the configs import the state module, which imports this one
     from hiercpg.envs.config import InitStateCfg
 

@@ -26,6 +26,9 @@ from hiercpg.cpg import (
     phase_step,
 )
 
+# Forward-only kernels (nothing differentiates through them): no adjoint code, about half the compile.
+wp.set_module_options({"enable_backward": False})
+
 
 @dataclass(frozen=True)
 class PdGains:

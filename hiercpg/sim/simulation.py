@@ -10,6 +10,8 @@ captured graph keeps the addresses it saw at capture time.
 from __future__ import annotations
 
 import gc
+import os
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -35,6 +37,34 @@ and LS_ITERATIONS bits only say that the solver used its whole iteration budget.
 
 COMPILE_CHOICES = ("off", "cuda", "always")
 
+STEP_MODULES = (
+    "mujoco_warp._src.forward",
+    "mujoco_warp._src.smooth",
+    "mujoco_warp._src.sensor",
+    "mujoco_warp._src.passive",
+    "mujoco_warp._src.derivative",
+    "mujoco_warp._src.solver",
+    "mujoco_warp._src.support",
+    "mujoco_warp._src.constraint",
+    "hiercpg.cpg",
+    "hiercpg.sim.actuation",
+    "hiercpg.envs.kernels",
+    "hiercpg.terrain.kernels",
+)
+"""The warp modules of import time that one env step launches (MuJoCo Warp's per-model kernels are built
+during the first step, each its own module, and cannot be compiled ahead)."""
+
+
+def preload_kernels(device: str, module_names: tuple[str, ...] = STEP_MODULES, max_workers: int | None = None) -> int:
+    """Compile (or load from warp's cache) these warp modules in parallel threads; returns how many.
+
+    Left to themselves, warp's modules compile one after another at their first launch; the first env step
+    then waits for each in turn. Names that are not imported (or not in this MuJoCo Warp) are skipped."""
+    modules = [wp.get_module(name) for name in module_names if name in sys.modules]
+    workers = max_workers if max_workers is not None else min(len(modules), os.cpu_count() or 1)
+    wp.force_load(device=device, modules=modules, max_workers=workers)
+    return len(modules)
+
 
 @dataclass(frozen=True)
 class SimulationCfg:
@@ -49,6 +79,8 @@ class SimulationCfg:
     capture_env_step: bool = True
     """Also replay the env's torch work around the physics as CUDA graphs (hiercpg.sim.TorchGraph; CUDA only;
     tests/test_torch_graph.py compares it with the eager step on the GPU)."""
+    preload_kernels: bool = True
+    """Compile the warp modules the step uses in parallel before the first step (preload_kernels())."""
     compile_env_step: str = "off"
     """torch.compile (inductor) the env's torch blocks, fusing their hundreds of small ops: "off", "cuda" (on
     CUDA devices only) or "always" (warp's CPU device too; tests/test_compiled_step.py checks it there)."""
@@ -71,6 +103,8 @@ class Simulation:
         self.device = device
         self.cfg = cfg
         self.wp_device = wp.get_device(device)
+        if cfg.preload_kernels:
+            preload_kernels(device)
         with wp.ScopedDevice(self.wp_device):
             self.model = mjw.put_model(mj_model)
             self.model.opt.warn_overflow = 0  # we poll data.overflow instead of printing from the device

@@ -17,6 +17,9 @@ import warp as wp
 
 from hiercpg.sim.torch_ops import launch
 
+# Forward-only kernels (nothing differentiates through them): no adjoint code, about half the compile.
+wp.set_module_options({"enable_backward": False})
+
 _BIG = 1.0e30
 
 
