@@ -49,3 +49,13 @@ def test_overflow_description_names_the_buffer_to_raise() -> None:
     text = sim.describe_overflow(1 | 8)
     assert "njmax" in text and "nconmax" in text and f"njmax={sim.cfg.njmax}" in text
     assert sim.overflow_worlds().shape == (1,)
+
+
+def test_preload_loads_the_named_warp_modules_and_skips_unknown_names() -> None:
+    import warp as wp
+
+    import hiercpg.cpg  # noqa: F401 (the module must be imported to be preloaded)
+    from hiercpg.sim.simulation import preload_kernels
+
+    assert preload_kernels("cpu", ("hiercpg.cpg", "no.such.module"), max_workers=2) == 1
+    assert wp.get_module("hiercpg.cpg").execs  # loaded (compiled or read from warp's cache) on the CPU
