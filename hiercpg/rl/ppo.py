@@ -140,15 +140,29 @@ class GraphedPPO(SyncFreePPO):
         self._updates = 0
         self._capture = torch.device(self.device).type == "cuda" and not self.is_multi_gpu
         self._capture = self._capture and not self.use_mixed_precision
+        self._stream = torch.cuda.Stream(device=self.device) if self._capture else None
 
     def _place_learning_rate_on_device(self, learning_rate: float) -> None:
         super()._place_learning_rate_on_device(learning_rate)
         self._graph = None  # a new lr tensor and restored optimizer state: capture again
 
     def optimise_minibatches(self) -> torch.Tensor:
-        self._updates += 1
-        if self._capture and self._updates == 1:
-            return super().optimise_minibatches()  # the warm-up: Adam's state, cuBLAS handles, autograd
+        if not self._capture:
+            return self._replay_minibatches()
+        # Warm-up, capture and replays on one side stream of their own, as CUDA graphs of a backward pass
+        # need: autograd keeps the stream each parameter's gradient was first made on, and a capture must not
+        # touch the legacy default stream.
+        main = torch.cuda.current_stream()
+        self._stream.wait_stream(main)
+        with torch.cuda.stream(self._stream):
+            self._updates += 1
+            sums = super().optimise_minibatches() if self._updates == 1 else self._replay_minibatches()
+        main.wait_stream(self._stream)
+        sums.record_stream(main)
+        return sums
+
+    def _replay_minibatches(self) -> torch.Tensor:
+        """The minibatches through the static buffers (the first update after the warm-up captures)."""
         self._keep_captured_tensors()
         self._sums.zero_()
         for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
@@ -180,7 +194,7 @@ class GraphedPPO(SyncFreePPO):
         graph = torch.cuda.CUDAGraph()
         gc.disable()  # a finalizer freeing tensors during the capture would corrupt the graph's pool
         try:
-            with torch.cuda.graph(graph):
+            with torch.cuda.graph(graph, stream=self._stream):
                 self._step()
         finally:
             gc.enable()
