@@ -5,7 +5,7 @@
 #   BUDGET=570 bash scripts/gpu_job.sh 'JOB' ['JOB' ...]
 #
 # - Each JOB is a shell command; it may write under $RES (packed into $OUT/results.tgz after every job,
-#   so a kill keeps what finished) and use the helpers below. Its output goes to $RES/job<N>.log.
+#   so a kill keeps what finished; in 15 MiB parts when larger, at most 6 parts: keep one checkpoint per run) and use the helpers below. Its output goes to $RES/job<N>.log.
 #   A job gets the budget that is left, less 20 s for packing (in $JOB_SECONDS); jobs that no longer fit
 #   are skipped.
 # - A warp kernel cache carried as .gpu/warp_cache.tgz is unpacked first (saves ~80 s of compiles), and
@@ -20,7 +20,15 @@ export PYTHONUNBUFFERED=1
 budget=${BUDGET:-570}
 RES=$(mktemp -d)
 export RES
-pack() { tar czf "$OUT/results.tgz" -C "$RES" .; }
+# $OUT returns at most 8 files of 16 MiB each: a larger archive comes back as 15 MiB parts
+# (results.tgz.part-aa, ...; cat them back together), or not at all.
+pack() {
+  rm -f "$OUT"/results.tgz "$OUT"/results.tgz.part-*
+  tar czf "$OUT/results.tgz" -C "$RES" .
+  if [ "$(stat -c %s "$OUT/results.tgz")" -gt 15728640 ]; then
+    split -b 15M "$OUT/results.tgz" "$OUT/results.tgz.part-" && rm "$OUT/results.tgz"
+  fi
+}
 
 newest_run() { ls -d logs/"$1"/*/ 2>/dev/null | while read -r d; do ls "$d"model_*.pt >/dev/null 2>&1 && echo "$d"; done | tail -1; }
 newest_model() {
