@@ -65,6 +65,19 @@ def test_the_update_matches_rsl_rl_ppo(desired_kl: float, cls: type[PPO]) -> Non
         assert ours.learning_rate != pytest.approx(1e-3)
 
 
+def test_tensors_rebound_after_a_capture_are_written_back_into_the_captured_ones() -> None:
+    alg = _algorithm(GraphedPPO, "cpu")
+    _rollout_and_update(alg, 0)
+    normalizer = alg.actor.obs_normalizer
+    alg._captured_tensors = alg._tensors_read()  # what a capture records
+    captured_std = normalizer._std
+    _rollout_and_update(alg, 1)  # rsl_rl's normaliser update assigns a new _std tensor
+    assert normalizer._std is not captured_std
+    new_std = normalizer._std.clone()
+    alg._keep_captured_tensors()
+    assert normalizer._std is captured_std and torch.equal(captured_std, new_std)
+
+
 def test_a_resume_from_an_rsl_rl_checkpoint_keeps_the_rate_on_the_device(tmp_path: Path) -> None:
     theirs = _algorithm(PPO, "cpu", desired_kl=1e-6)
     _rollout_and_update(theirs, 0)

@@ -198,13 +198,17 @@ class GraphedPPO(SyncFreePPO):
                 self._step()
         finally:
             gc.enable()
-        self._captured_tensors = [
+        self._captured_tensors = self._tensors_read()
+        return graph
+
+    def _tensors_read(self) -> list[tuple[torch.nn.Module, str, torch.Tensor]]:
+        """(module, attribute, tensor) of every parameter and buffer of both networks, as they are now."""
+        return [
             (module, name, tensor)
             for net in (self.actor, self.critic)
             for module in net.modules()
             for name, tensor in [*module.named_buffers(recurse=False), *module.named_parameters(recurse=False)]
         ]
-        return graph
 
     def _keep_captured_tensors(self) -> None:
         """Write tensors that were rebound since the capture back into the ones the graph reads.
