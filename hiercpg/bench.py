@@ -107,17 +107,21 @@ def _time_steps(step, steps: int, device: str) -> float:
     return time.perf_counter() - start
 
 
+def _random_action_step(env):
+    """One env.step with fresh uniform random actions: the load of both the env and the physics_in_env row."""
+    actions = torch.empty(env.num_envs, env.num_actions, device=env.device)
+    return lambda: env.step(actions.uniform_(-4.0, 4.0))
+
+
 def bench_env(env, steps: int) -> dict:
     """env.step with uniform random actions."""
-    actions = torch.empty(env.num_envs, env.num_actions, device=env.device)
-    seconds = _time_steps(lambda: env.step(actions.uniform_(-4.0, 4.0)), steps, env.device)
+    seconds = _time_steps(_random_action_step(env), steps, env.device)
     return _row("env", env, steps * env.num_envs / seconds, graph=env.sim.uses_graph, **_physics_load(env.sim))
 
 
 def bench_physics_in_env(env, steps: int) -> dict:
     """Device time of the env's physics graph inside env.step with random actions: the engine's cost under
     the load the env makes (falls, resets, flailing legs need more solver iterations than standing robots)."""
-    actions = torch.empty(env.num_envs, env.num_actions, device=env.device)
     physics = env.sim.step
     on_gpu = env.device.startswith("cuda")
     spans = []
@@ -136,7 +140,7 @@ def bench_physics_in_env(env, steps: int) -> dict:
 
     env.sim.step = timed_physics
     try:
-        _time_steps(lambda: env.step(actions.uniform_(-4.0, 4.0)), steps, env.device)
+        _time_steps(_random_action_step(env), steps, env.device)
     finally:
         del env.sim.step  # the instance attribute; the class's method again
     timed = spans[-steps:]

@@ -5,7 +5,8 @@
 #   BUDGET=570 bash scripts/gpu_job.sh 'JOB' ['JOB' ...]
 #
 # - Each JOB is a shell command; it may write under $RES (packed into $OUT/results.tgz after every job,
-#   so a kill keeps what finished; in 15 MiB parts when larger, at most 6 parts: keep one checkpoint per run) and use the helpers below. Its output goes to $RES/job<N>.log.
+#   so a kill keeps what finished; in 15 MiB parts when larger, at most 6 parts: keep one checkpoint per
+#   run) and use the helpers below. Its output goes to $RES/job<N>.log.
 #   A job gets the budget that is left, less 20 s for packing (in $JOB_SECONDS); jobs that no longer fit
 #   are skipped.
 # - A warp kernel cache carried as .gpu/warp_cache.tgz is unpacked first (saves ~80 s of compiles), and
