@@ -17,6 +17,7 @@ from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail, p
 from hiercpg.rl.checkpoints import (  # noqa: E402
     CheckpointError,
     check_compatible,
+    check_contract,
     checkpoint_from_flags,
     critic_state,
     load_safe,
@@ -34,6 +35,21 @@ def main(argv: list[str] | None = None) -> Path | None:
         "--randomize_delay_ms",
         type=int,
         help="train with sensor delays: every episode delays IMU, joints and height map by 0..this many ms",
+    )
+    parser.add_argument(
+        "--randomize_delay_policy",
+        choices=("both", "spinal", "descending"),
+        default="both",
+        help="whose inputs --randomize_delay_ms delays (descending: phase 2's frozen spinal policy sees no delay)",
+    )
+    parser.add_argument(
+        "--actor_checkpoint",
+        help="start a new run's actor from this exported actor or model_<N>.pt of the same task",
+    )
+    parser.add_argument(
+        "--critic_warmup",
+        type=int,
+        help="iterations in which only the critic learns (default: 50 with --actor_checkpoint alone, else 0)",
     )
     parser.add_argument(
         "--critic_checkpoint",
@@ -90,7 +106,8 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         env_cfg = dataclasses.replace(env_cfg, sim=sim)
     if args.randomize_delay_ms is not None:
         policy_dt = env_cfg.physics_dt * env_cfg.decimation
-        env_cfg = dataclasses.replace(env_cfg, delay=randomised_delay(args.randomize_delay_ms, policy_dt))
+        delay = randomised_delay(args.randomize_delay_ms, policy_dt, policy=args.randomize_delay_policy)
+        env_cfg = dataclasses.replace(env_cfg, delay=delay)
     train_cfg = dataclasses.replace(
         train_cfg,
         seed=rank.seed,
@@ -100,6 +117,13 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     log_root = Path(args.log_root) / train_cfg.experiment_name
     if args.critic_checkpoint and args.resume:
         raise UsageError("--critic_checkpoint starts a new run; a resumed run brings its own critic")
+    if args.actor_checkpoint and args.resume:
+        raise UsageError("--actor_checkpoint starts a new run; a resumed run brings its own actor")
+    if args.critic_warmup is not None and args.critic_warmup < 0:
+        raise UsageError(f"--critic_warmup must be 0 or more (got {args.critic_warmup})")
+    warmup = args.critic_warmup
+    if warmup is None:
+        warmup = 50 if args.actor_checkpoint and not args.critic_checkpoint else 0
     resume_path = checkpoint_from_flags(log_root, args.load_run, args.checkpoint) if args.resume else None
 
     torch.manual_seed(rank.seed)
@@ -114,6 +138,10 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if resume_path is not None:  # validate before anything is written
         check_compatible(load_safe(resume_path), resume_path, task.name, env.num_obs, env.num_actions)
     critic = critic_state(args.critic_checkpoint) if args.critic_checkpoint else None  # checked before writing
+    if args.actor_checkpoint:  # checked before writing
+        actor = load_safe(args.actor_checkpoint)
+        check_compatible(actor, args.actor_checkpoint, task.name, env.num_obs, env.num_actions)
+        check_contract(actor, args.actor_checkpoint, env.policy_contract())
     run_dir = new_run_dir(log_root, args.run_name) if rank.is_main else None  # only rank 0 writes
     if run_dir is not None:
         dump_config(run_dir, task=task.name, env=env_cfg, train=train_cfg, device=device, world_size=rank.world_size)
@@ -138,6 +166,12 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     elif critic is not None:
         runner.load_critic(critic, args.critic_checkpoint)
         print(f"hiercpg: critic started from {args.critic_checkpoint}", flush=True)
+    if args.actor_checkpoint:
+        runner.load_actor(args.actor_checkpoint)
+        print(f"hiercpg: actor started from {args.actor_checkpoint}", flush=True)
+    if warmup:
+        runner.hold_actor(warmup)
+        print(f"hiercpg: only the critic learns in the first {warmup} iterations", flush=True)
     if run_dir is not None:
         print(
             f"hiercpg: logging to {run_dir} ({time.time() - started:.1f} s after launch, "

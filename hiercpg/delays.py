@@ -39,13 +39,14 @@ class DelayCfg:
 SENSOR_GROUPS = ("imu", "joints", "vision", "contacts")
 
 
-def randomised_delay(max_ms: int, policy_dt: float) -> DelayCfg:
-    """Delay randomisation for training: the IMU, joint states and height map of both policies' inputs,
-    delayed by a fresh draw from 0..max_ms in every episode (max_ms a multiple of the policy step)."""
+def randomised_delay(max_ms: int, policy_dt: float, policy: str = "both") -> DelayCfg:
+    """Delay randomisation for training: the IMU, joint states and height map of `policy`'s inputs (both
+    policies' by default), delayed by a fresh draw from 0..max_ms in every episode (max_ms a multiple of the
+    policy step)."""
     step_ms = round(policy_dt * 1000)
     if max_ms <= 0 or max_ms % step_ms:
         raise ValueError(f"the delay randomisation maximum must be a positive multiple of {step_ms} ms (got {max_ms})")
-    return DelayCfg(max_steps=max_ms // step_ms, groups=("imu", "joints", "vision"), policy="both")
+    return DelayCfg(max_steps=max_ms // step_ms, groups=("imu", "joints", "vision"), policy=policy)
 
 
 class DelayBuffer:

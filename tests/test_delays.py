@@ -119,6 +119,9 @@ def test_training_delay_randomisation_draws_a_delay_per_episode(cpu_device: str)
     with pytest.raises(ValueError, match="positive multiple of 10 ms"):
         randomised_delay(25, policy_dt=0.01)
     env = LeggedEnv(small_cfg(16, episode_length_s=0.05, delay=delay), cpu_device)  # 5-step episodes
+    descending_only = randomised_delay(50, policy_dt=0.01, policy="descending")
+    whose = ObservationDelays.from_cfg(descending_only, env.obs_layout, 4, cpu_device)
+    assert not whose.spinal.any() and whose.descending.all()  # phase 2's frozen spinal policy sees no delay
     seen = {tuple(env.delays._steps.tolist())}
     for _ in range(12):
         env.step(torch.zeros(16, 8))

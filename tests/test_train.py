@@ -96,6 +96,27 @@ def test_critic_checkpoint_without_a_critic_is_one_line(tmp_path: Path) -> None:
     assert not tmp_path.exists() or not any(tmp_path.iterdir())  # refused before a run folder was made
 
 
+def test_actor_checkpoint_starts_the_actor_and_holds_it_while_the_critic_warms_up(tmp_path: Path) -> None:
+    source = ROOT_DIR / "resources" / "policies" / "a1_spinal.pt"
+    result = run_train(
+        *("--num_envs", "8", "--max_iterations", "2", "--device", "cpu", "--log_root", str(tmp_path)),
+        *("--actor_checkpoint", str(source), "--critic_warmup", "1"),
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert f"actor started from {source}" in result.stdout and "first 1 iterations" in result.stdout
+    weights = torch.load(source, weights_only=True)["actor_state_dict"]
+    (run,) = (tmp_path / "a1_spinal").iterdir()
+
+    def actor(name: str) -> dict[str, torch.Tensor]:
+        return torch.load(run / name, weights_only=True)["actor_state_dict"]
+
+    held, trained = actor("model_0.pt"), actor("model_1.pt")  # after the held update, after a free one
+    for key in ("mlp.0.weight", "mlp.6.bias", "distribution.std_param"):
+        assert torch.equal(held[key], weights[key])
+        assert not torch.equal(trained[key], weights[key])
+    assert held["obs_normalizer.count"] > weights["obs_normalizer.count"]  # the normaliser kept counting
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -113,6 +134,10 @@ def test_critic_checkpoint_without_a_critic_is_one_line(tmp_path: Path) -> None:
         (["--spinal_checkpoint", "x.pt"], "applies to hierarchical tasks"),
         (["--randomize_delay_ms", "25"], "positive multiple of 10 ms (got 25)"),
         (["--resume", "--critic_checkpoint", "x.pt"], "a resumed run brings its own critic"),
+        (["--resume", "--actor_checkpoint", "x.pt"], "a resumed run brings its own actor"),
+        (["--critic_warmup", "-1"], "--critic_warmup must be 0 or more (got -1)"),
+        (["--actor_checkpoint", "resources/policies/a1_descending.pt"], "is for task 'a1_descending'"),
+        (["--randomize_delay_policy", "legs"], "invalid choice: 'legs'"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path: Path, args: list[str], message: str) -> None:

@@ -126,6 +126,39 @@ class Runner(OnPolicyRunner):
             raise CheckpointError(f"the critic in '{source}' has other layer sizes than this task's critic")
         self.alg.critic.load_state_dict(state)
 
+    def load_actor(self, path: str) -> None:
+        """Start the actor (weights, observation normaliser, action std) from an exported actor file or a
+        model_<N>.pt of this task: a new run that goes on from a policy whose training folder is gone."""
+        data = load_safe(path, map_location=self.device)
+        check_compatible(data, path, self.task, self.env.num_obs, self.env.num_actions)
+        check_contract(data, path, self.env.policy_contract())
+        own = self.alg.actor.state_dict()
+        state = data["actor_state_dict"]
+        if {k: v.shape for k, v in state.items()} != {k: v.shape for k, v in own.items()}:
+            raise CheckpointError(f"the actor in '{path}' has other layer sizes than this task's actor")
+        self.alg.actor.load_state_dict(state)
+
+    def hold_actor(self, iterations: int) -> None:
+        """For the next `iterations` PPO updates, put the actor's weights back after each update, so only the
+        critic learns: a fresh critic's first advantages are noise that would drag a trained actor off."""
+        params = list(self.alg.actor.parameters())
+        update = self.alg.update
+        left = iterations
+
+        def update_critic_only() -> dict:
+            nonlocal left
+            if left <= 0:
+                return update()
+            kept = [p.detach().clone() for p in params]
+            losses = update()
+            with torch.no_grad():
+                for param, value in zip(params, kept, strict=True):
+                    param.copy_(value)
+            left -= 1
+            return losses
+
+        self.alg.update = update_critic_only
+
 
 def new_run_dir(log_root: Path, run_name: str = "") -> Path:
     """logs/<task>/<date>_<time>[_<run_name>]/, created fresh; an existing name gets a numeric suffix."""
