@@ -240,6 +240,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
         help="env step variants (one env and train row each); default: all three on a GPU, eager on a CPU",
     )
     parser.add_argument(
+        "--contact_sensor_maxmatch",
+        type=positive_int,
+        help="contacts one contact sensor may match per world (SimulationCfg; default: the model's 64)",
+    )
+    parser.add_argument(
         "--ppo",
         nargs="+",
         default=["hiercpg.rl.ppo:GraphedPPO", "hiercpg.rl.ppo:SyncFreePPO", "PPO"],
@@ -263,7 +268,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     rows = []
 
     def emit(row: dict) -> dict:
-        rows.append({"task": task.name, "device": card, **row})
+        maxmatch = {"contact_sensor_maxmatch": args.contact_sensor_maxmatch} if args.contact_sensor_maxmatch else {}
+        rows.append({"task": task.name, "device": card, **maxmatch, **row})
         _emit(rows[-1], args.json)
         return row
 
@@ -273,6 +279,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
             capture, compile_blocks = VARIANTS[variant]
             compile_mode = "always" if compile_blocks else "off"
             sim = dataclasses.replace(task.make_env_cfg().sim, capture_env_step=capture, compile_env_step=compile_mode)
+            if args.contact_sensor_maxmatch:
+                sim = dataclasses.replace(sim, contact_sensor_maxmatch=args.contact_sensor_maxmatch)
             env_cfg = dataclasses.replace(task.make_env_cfg(), num_envs=num_envs, sim=sim)
             if args.spinal_checkpoint:
                 env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)

@@ -27,6 +27,7 @@ OVERFLOW_HINTS = {
     8: "contacts (raise nconmax)",
     16: "CCD buffers (raise nccdmax)",
     32: "height-field prisms",
+    64: "contact sensor matches (raise SimulationCfg.contact_sensor_maxmatch)",
 }
 
 
@@ -74,6 +75,10 @@ class SimulationCfg:
     """Contacts per world on average (the pool holds nconmax * num_envs)."""
     njmax: int = 128
     """Constraint rows per world (hard cap)."""
+    contact_sensor_maxmatch: int | None = None
+    """Contacts one contact sensor may match per world (MuJoCo Warp sorts that many every substep for each
+    sensor); None keeps the model's (64 unless the MJCF sets it). A match past it sets an overflow bit and
+    the world is reset, as for the other buffers."""
     use_graph: bool = True
     """Capture the decimation loop into one graph (CUDA with a mempool, or warp's CPU device)."""
     capture_env_step: bool = True
@@ -86,6 +91,8 @@ class SimulationCfg:
     CUDA devices only) or "always" (warp's CPU device too; tests/test_compiled_step.py checks it there)."""
 
     def __post_init__(self) -> None:
+        if self.contact_sensor_maxmatch is not None and self.contact_sensor_maxmatch < 1:
+            raise ValueError(f"contact_sensor_maxmatch must be at least 1 (got {self.contact_sensor_maxmatch})")
         if self.compile_env_step not in COMPILE_CHOICES:
             raise ValueError(f"compile_env_step must be one of {COMPILE_CHOICES} (got '{self.compile_env_step}')")
 
@@ -108,6 +115,8 @@ class Simulation:
         with wp.ScopedDevice(self.wp_device):
             self.model = mjw.put_model(mj_model)
             self.model.opt.warn_overflow = 0  # we poll data.overflow instead of printing from the device
+            if cfg.contact_sensor_maxmatch is not None:
+                self.model.opt.contact_sensor_maxmatch = cfg.contact_sensor_maxmatch
             # make_data (not put_data): the default pose may overlap the terrain; callers set the state.
             self.data = mjw.make_data(mj_model, nworld=num_envs, nconmax=cfg.nconmax, njmax=cfg.njmax)
             self._reset_mask = wp.zeros(num_envs, dtype=bool)

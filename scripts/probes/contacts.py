@@ -1,6 +1,7 @@
-"""Probe: the most contacts and constraint rows one world uses on the box terrain (for nconmax / njmax).
+"""Probe: the most contacts and constraint rows one world uses on the box terrain (for nconmax / njmax), and
+the most contacts one contact sensor matches (for MuJoCo Warp's contact_sensor_maxmatch).
 
-    python scripts/probes/contacts.py course|curriculum
+    python scripts/probes/contacts.py course|curriculum|climb
 
 Random descending actions (std 2, so robots stumble and fall: the worst case) for 400 policy steps,
 with generous buffers; prints the maxima over worlds and steps.
@@ -12,6 +13,7 @@ import dataclasses
 import json
 import sys
 
+import mujoco
 import numpy as np
 import torch
 
@@ -19,7 +21,7 @@ from hiercpg import RESOURCES_DIR
 from hiercpg.envs.descending_env import DescendingEnv
 from hiercpg.experiments.common import course_env_cfg, hierarchy_env
 from hiercpg.sim import SimulationCfg, resolve_device
-from hiercpg.tasks import a1_descending
+from hiercpg.tasks import a1_descending, a1_descending_climb
 from hiercpg.terrain.courses import course_from_segments
 
 
@@ -39,9 +41,12 @@ def main() -> None:
             None,
         )
     else:
-        env = DescendingEnv(dataclasses.replace(a1_descending.env_cfg(), num_envs=20, sim=generous), device)
+        task = a1_descending_climb if which == "climb" else a1_descending
+        env = DescendingEnv(dataclasses.replace(task.env_cfg(), num_envs=20, sim=generous), device)
     data = env.sim.data
+    sensor_geoms = _sensor_geoms(env.sim.mj_model)
     most_contacts = most_rows = 0
+    most_matches = dict.fromkeys(sensor_geoms, 0)
     torch.manual_seed(0)
     for _ in range(400):
         env.step(torch.randn(env.num_envs, 8) * 2.0)
@@ -49,7 +54,25 @@ def main() -> None:
         per_world = np.bincount(data.contact.worldid.numpy()[:count], minlength=env.num_envs)
         most_contacts = max(most_contacts, int(per_world.max()))
         most_rows = max(most_rows, int(data.nefc.numpy().max()))
+        geoms, worlds = data.contact.geom.numpy()[:count], data.contact.worldid.numpy()[:count]
+        for name, ids in sensor_geoms.items():
+            touching = np.isin(geoms, ids).any(axis=1)
+            most_matches[name] = max(most_matches[name], int(np.bincount(worlds[touching], minlength=1).max()))
     print(f"{which}: at most {most_contacts} contacts and {most_rows} constraint rows in one world")
+    print(f"{which}: most contacts one sensor matched in one world: {most_matches}")
+
+
+def _sensor_geoms(model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    """Each contact sensor's geoms (its geom1, or every geom of its body1)."""
+    geoms = {}
+    for sensor in range(model.nsensor):
+        if model.sensor_type[sensor] != mujoco.mjtSensor.mjSENS_CONTACT:
+            continue
+        objtype, objid = model.sensor_objtype[sensor], model.sensor_objid[sensor]
+        is_geom = objtype == mujoco.mjtObj.mjOBJ_GEOM
+        ids = np.array([objid]) if is_geom else np.flatnonzero(model.geom_bodyid == objid)
+        geoms[mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SENSOR, sensor)] = ids
+    return geoms
 
 
 if __name__ == "__main__":
