@@ -59,3 +59,40 @@ def test_preload_loads_the_named_warp_modules_and_skips_unknown_names() -> None:
 
     assert preload_kernels("cpu", ("hiercpg.cpg", "no.such.module"), max_workers=2) == 1
     assert wp.get_module("hiercpg.cpg").execs  # loaded (compiled or read from warp's cache) on the CPU
+
+
+BALL_ON_A_SEAM = """
+<mujoco>
+  <worldbody>
+    <geom name="left" type="box" size="0.1 0.1 0.1" pos="-0.1 0 -0.1"/>
+    <geom name="right" type="box" size="0.1 0.1 0.1" pos="0.1 0 -0.1"/>
+    <body name="ball" pos="0 0 0.0195">
+      <freejoint/>
+      <geom name="ball" type="sphere" size="0.02" mass="0.1"/>
+    </body>
+  </worldbody>
+  <sensor>
+    <contact name="ball_force" geom1="ball" data="found force" reduce="netforce"/>
+  </sensor>
+</mujoco>
+"""
+
+
+def test_contact_sensor_maxmatch_caps_the_matches_and_flags_an_overflow() -> None:
+    """A ball resting on the seam of two boxes touches both: one match too few sets MuJoCo Warp's
+    CONTACT_MATCH bit (64, so the env resets the world); two give the model default's force."""
+    model = mujoco.MjModel.from_xml_string(BALL_ON_A_SEAM)
+
+    def settle(maxmatch: int | None) -> Simulation:
+        sim = Simulation(model, 2, "cpu", SimulationCfg(contact_sensor_maxmatch=maxmatch, use_graph=False))
+        sim.set_substeps(lambda: None, 5)
+        sim.step()
+        return sim
+
+    default, one, two = settle(None), settle(1), settle(2)
+    assert default.model.opt.contact_sensor_maxmatch == 64 and one.model.opt.contact_sensor_maxmatch == 1
+    assert (one.overflow_worlds() & 64).all() and "contact_sensor_maxmatch" in one.describe_overflow(64)
+    assert not (two.overflow_worlds() & 64).any() and not (default.overflow_worlds() & 64).any()
+    assert (default.sensordata[:, 0] == 2).all()  # "found": the sensor matched both contacts
+    assert torch.allclose(two.sensordata, default.sensordata)
+    assert not torch.allclose(one.sensordata, default.sensordata)  # one of the two boxes' forces is lost
