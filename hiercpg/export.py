@@ -10,7 +10,9 @@ logs/<task>/exported/<date>_<time>/):
   controller.onnx  the same in ONNX (input "obs", outputs "cpg_commands", "actions")
   weights.pt       the actors' plain tensors (what hiercpg.sim2sim loads: no code runs on load)
   metadata.json    observation layout and scales, action ranges, joint order, PD gains, dt, substeps
---actor_out FILE also writes the small actor-only file that play, eval and phase 2 take.
+--actor_out FILE also writes the small actor-only file that play, eval and phase 2 take; --critic_out FILE
+the critic of a training checkpoint, so that a later run can go on from both files (train.py
+--actor_checkpoint ... --critic_checkpoint ...) once the run folder is gone.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import torch
 
 from hiercpg.cli import ArgumentParser, UsageError, fail
 from hiercpg.controller import ControllerSpec, CpgController, ObservationEntry, write_metadata
-from hiercpg.rl.checkpoints import CheckpointError, save_atomic
+from hiercpg.rl.checkpoints import CheckpointError, critic_state, save_atomic
 
 
 def main(argv: list[str] | None = None) -> Path:
@@ -35,9 +37,11 @@ def main(argv: list[str] | None = None) -> Path:
     parser.add_argument("--spinal_checkpoint", help="a1_descending: the spinal actor it was trained with")
     parser.add_argument("--out_dir", type=Path)
     parser.add_argument("--actor_out", type=Path, help="also write the actor-only .pt file here")
+    parser.add_argument("--critic_out", type=Path, help="also write the training checkpoint's critic here")
     args = parser.parse_args(argv)
     try:
-        return export(args.task, Path(args.checkpoint), args.out_dir, args.actor_out, args.spinal_checkpoint)
+        path = Path(args.checkpoint)
+        return export(args.task, path, args.out_dir, args.actor_out, args.spinal_checkpoint, args.critic_out)
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
 
@@ -48,6 +52,7 @@ def export(
     out_dir: Path | None = None,
     actor_out: Path | None = None,
     spinal_checkpoint: str | None = None,
+    critic_out: Path | None = None,
 ) -> Path:
     """Write controller.pt, controller.onnx, weights.pt and metadata.json; returns the folder."""
     from hiercpg.envs.descending_env import DescendingEnvCfg
@@ -59,6 +64,7 @@ def export(
     from hiercpg.sim import resolve_device
 
     task = get_task(task_name)
+    critic = critic_state(checkpoint) if critic_out is not None else None  # refused before anything is written
     device = resolve_device("cpu")
     cfg = dataclasses.replace(task.make_env_cfg(), num_envs=1)
     if spinal_checkpoint:
@@ -95,6 +101,9 @@ def export(
     if actor_out is not None:
         actor_out.parent.mkdir(parents=True, exist_ok=True)
         save_actor(actor, actor_out, task.name, env.num_obs, env.num_actions, env.policy_contract())
+    if critic_out is not None:
+        critic_out.parent.mkdir(parents=True, exist_ok=True)
+        save_atomic({"critic_state_dict": critic, "infos": {"task": task.name, "source": str(checkpoint)}}, critic_out)
     print(f"export: {checkpoint} -> {out_dir} (controller.pt, controller.onnx, weights.pt, metadata.json)")
     return out_dir
 

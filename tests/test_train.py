@@ -89,6 +89,30 @@ def test_critic_checkpoint_starts_the_value_function_from_another_run(
     assert count(warm) == count(source) + 8 * 24
 
 
+def test_a_run_goes_on_from_its_exported_actor_and_critic(
+    first_run: tuple[Path, subprocess.CompletedProcess], tmp_path: Path
+) -> None:
+    """What a later session does once the run folder is gone: export both networks, start from the files."""
+    from hiercpg.export import export
+
+    root, _ = first_run
+    source = sorted((root / "a1_spinal").iterdir())[0] / "model_1.pt"
+    actor_file, critic_file = tmp_path / "actor.pt", tmp_path / "critic.pt"
+    export("a1_spinal", source, tmp_path / "exported", actor_out=actor_file, critic_out=critic_file)
+    logs = tmp_path / "logs"
+    result = run_train(
+        *("--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--log_root", str(logs)),
+        *("--actor_checkpoint", str(actor_file), "--critic_checkpoint", str(critic_file)),
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "only the critic learns" not in result.stdout  # a warm critic needs no warm-up
+    (model,) = (logs / "a1_spinal").glob("*/model_0.pt")
+    saved, trained = torch.load(source, weights_only=True), torch.load(model, weights_only=True)
+    for net in ("actor_state_dict", "critic_state_dict"):  # both normalisers went on counting
+        count = saved[net]["obs_normalizer.count"] + 8 * 24
+        assert trained[net]["obs_normalizer.count"] == count
+
+
 def test_critic_checkpoint_without_a_critic_is_one_line(tmp_path: Path) -> None:
     actor_only = ROOT_DIR / "resources" / "policies" / "a1_spinal.pt"
     result = run_train("--critic_checkpoint", str(actor_only), "--device", "cpu", "--log_root", str(tmp_path))

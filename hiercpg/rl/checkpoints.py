@@ -93,8 +93,10 @@ def check_contract(data: dict, path: str | Path, contract: dict | None) -> None:
 
 
 def critic_state(path: str | Path, map_location: str = "cpu") -> dict[str, torch.Tensor]:
-    """The critic's state dict in a training checkpoint (exported actor files hold none)."""
-    state = load_safe(path, map_location=map_location).get("critic_state_dict")
+    """The critic's state dict in a training checkpoint or a critic file of hiercpg.export (actor files hold
+    none)."""
+    data = load_tensors(path, map_location)
+    state = data.get("critic_state_dict") if isinstance(data, dict) else None
     if state is None:
         raise CheckpointError(f"'{path}' holds no critic (an exported actor file?); give a model_<N>.pt")
     return state
