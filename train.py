@@ -144,7 +144,14 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         check_contract(actor, args.actor_checkpoint, env.policy_contract())
     run_dir = new_run_dir(log_root, args.run_name) if rank.is_main else None  # only rank 0 writes
     if run_dir is not None:
-        dump_config(run_dir, task=task.name, env=env_cfg, train=train_cfg, device=device, world_size=rank.world_size)
+        start = {
+            "resume": str(resume_path) if resume_path else None,
+            "actor_checkpoint": args.actor_checkpoint,
+            "critic_checkpoint": args.critic_checkpoint,
+            "critic_warmup": warmup,
+        }
+        configs = {"task": task.name, "env": env_cfg, "train": train_cfg, "device": device, "start": start}
+        dump_config(run_dir, world_size=rank.world_size, **configs)
         if args.video:
             from hiercpg.video import EnvRecorder
 

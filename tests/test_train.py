@@ -134,6 +134,8 @@ def test_actor_checkpoint_starts_the_actor_and_holds_it_while_the_critic_warms_u
     def actor(name: str) -> dict[str, torch.Tensor]:
         return torch.load(run / name, weights_only=True)["actor_state_dict"]
 
+    start = json.loads((run / "config.json").read_text())["start"]
+    assert start["actor_checkpoint"] == str(source) and start["critic_warmup"] == 1
     held, trained = actor("model_0.pt"), actor("model_1.pt")  # after the held update, after a free one
     for key in ("mlp.0.weight", "mlp.6.bias", "distribution.std_param"):
         assert torch.equal(held[key], weights[key])
