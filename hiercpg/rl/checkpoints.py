@@ -98,7 +98,9 @@ def critic_state(path: str | Path, map_location: str = "cpu") -> dict[str, torch
     data = load_tensors(path, map_location)
     state = data.get("critic_state_dict") if isinstance(data, dict) else None
     if state is None:
-        raise CheckpointError(f"'{path}' holds no critic (an exported actor file?); give a model_<N>.pt")
+        raise CheckpointError(
+            f"'{path}' holds no critic (an exported actor file?); give a model_<N>.pt or an export --critic_out file"
+        )
     return state
 
 
