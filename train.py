@@ -138,8 +138,9 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if resume_path is not None:  # validate before anything is written
         check_compatible(load_safe(resume_path), resume_path, task.name, env.num_obs, env.num_actions)
     critic = critic_state(args.critic_checkpoint) if args.critic_checkpoint else None  # checked before writing
+    actor = None
     if args.actor_checkpoint:  # checked before writing
-        actor = load_safe(args.actor_checkpoint)
+        actor = load_safe(args.actor_checkpoint, map_location=device)
         check_compatible(actor, args.actor_checkpoint, task.name, env.num_obs, env.num_actions)
         check_contract(actor, args.actor_checkpoint, env.policy_contract())
     run_dir = new_run_dir(log_root, args.run_name) if rank.is_main else None  # only rank 0 writes
@@ -173,8 +174,8 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     elif critic is not None:
         runner.load_critic(critic, args.critic_checkpoint)
         print(f"hiercpg: critic started from {args.critic_checkpoint}", flush=True)
-    if args.actor_checkpoint:
-        runner.load_actor(args.actor_checkpoint)
+    if actor is not None:
+        runner.load_actor(actor["actor_state_dict"], args.actor_checkpoint)
         print(f"hiercpg: actor started from {args.actor_checkpoint}", flush=True)
     if warmup:
         runner.hold_actor(warmup)

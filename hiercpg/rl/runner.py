@@ -121,22 +121,13 @@ class Runner(OnPolicyRunner):
         """Start the value function (weights and observation normaliser) from another run's critic (state, from
         checkpoints.critic_state(source)), e.g. phase 3 from its phase-2 run, so the first updates do not rest
         on a random baseline."""
-        own = self.alg.critic.state_dict()
-        if {k: v.shape for k, v in state.items()} != {k: v.shape for k, v in own.items()}:
-            raise CheckpointError(f"the critic in '{source}' has other layer sizes than this task's critic")
-        self.alg.critic.load_state_dict(state)
+        _load_same_shapes(self.alg.critic, state, "critic", source)
 
-    def load_actor(self, path: str) -> None:
+    def load_actor(self, state: dict[str, torch.Tensor], source: str) -> None:
         """Start the actor (weights, observation normaliser, action std) from an exported actor file or a
-        model_<N>.pt of this task: a new run that goes on from a policy whose training folder is gone."""
-        data = load_safe(path, map_location=self.device)
-        check_compatible(data, path, self.task, self.env.num_obs, self.env.num_actions)
-        check_contract(data, path, self.env.policy_contract())
-        own = self.alg.actor.state_dict()
-        state = data["actor_state_dict"]
-        if {k: v.shape for k, v in state.items()} != {k: v.shape for k, v in own.items()}:
-            raise CheckpointError(f"the actor in '{path}' has other layer sizes than this task's actor")
-        self.alg.actor.load_state_dict(state)
+        model_<N>.pt of this task (state: its actor_state_dict, checked by the caller with check_compatible
+        and check_contract): a new run that goes on from a policy whose training folder is gone."""
+        _load_same_shapes(self.alg.actor, state, "actor", source)
 
     def hold_actor(self, iterations: int) -> None:
         """For the next `iterations` PPO updates, put the actor's weights back after each update, so only the
@@ -158,6 +149,14 @@ class Runner(OnPolicyRunner):
             return losses
 
         self.alg.update = update_critic_only
+
+
+def _load_same_shapes(module: torch.nn.Module, state: dict[str, torch.Tensor], name: str, source: str) -> None:
+    """load_state_dict, refusing a state whose names or shapes differ from the module's with one line."""
+    own = module.state_dict()
+    if {k: v.shape for k, v in state.items()} != {k: v.shape for k, v in own.items()}:
+        raise CheckpointError(f"the {name} in '{source}' has other layer sizes than this task's {name}")
+    module.load_state_dict(state)
 
 
 def new_run_dir(log_root: Path, run_name: str = "") -> Path:
