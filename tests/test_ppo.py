@@ -32,14 +32,17 @@ def _rollout_and_update(alg: PPO, seed: int, device: str = "cpu") -> dict[str, f
     """The same random rollout for every algorithm given the same seed, then one update."""
     generator = torch.Generator().manual_seed(seed)
     alg.train_mode()
-    for _ in range(STEPS):
-        obs = TensorDict({"policy": torch.randn(NUM_ENVS, NUM_OBS, generator=generator).to(device)}, [NUM_ENVS])
-        torch.manual_seed(seed)  # the actions' sampling noise
-        alg.act(obs)
-        rewards = torch.randn(NUM_ENVS, generator=generator).to(device)
-        dones = (torch.rand(NUM_ENVS, generator=generator) < 0.1).to(device)
-        alg.process_env_step(obs, rewards, dones, {"time_outs": dones & (rewards > 0)})
-    alg.compute_returns(obs)
+    # In inference mode, as rsl_rl's runner collects: a rollout that built autograd graphs would leave the
+    # parameters' gradient accumulators on the default stream, which a CUDA graph capture must not touch.
+    with torch.inference_mode():
+        for _ in range(STEPS):
+            obs = TensorDict({"policy": torch.randn(NUM_ENVS, NUM_OBS, generator=generator).to(device)}, [NUM_ENVS])
+            torch.manual_seed(seed)  # the actions' sampling noise
+            alg.act(obs)
+            rewards = torch.randn(NUM_ENVS, generator=generator).to(device)
+            dones = (torch.rand(NUM_ENVS, generator=generator) < 0.1).to(device)
+            alg.process_env_step(obs, rewards, dones, {"time_outs": dones & (rewards > 0)})
+        alg.compute_returns(obs)
     torch.manual_seed(seed)  # the minibatch permutation
     return alg.update()
 
@@ -121,10 +124,11 @@ def test_the_update_reads_nothing_back_from_the_gpu(cls: type[PPO]) -> None:
     rewards, dones = torch.zeros(NUM_ENVS, device="cuda"), torch.zeros(NUM_ENVS, dtype=torch.bool, device="cuda")
     torch.cuda.set_sync_debug_mode("error")
     try:  # the rollout's sampling and every minibatch of the update
-        for _ in range(STEPS):
-            alg.act(obs)
-            alg.process_env_step(obs, rewards, dones, {"time_outs": dones})
-        alg.compute_returns(obs)
+        with torch.inference_mode():
+            for _ in range(STEPS):
+                alg.act(obs)
+                alg.process_env_step(obs, rewards, dones, {"time_outs": dones})
+            alg.compute_returns(obs)
         alg.optimise_minibatches()
     finally:
         torch.cuda.set_sync_debug_mode("default")
