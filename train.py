@@ -60,6 +60,16 @@ def main(argv: list[str] | None = None) -> Path | None:
         metavar="{off,cuda,always}",
         help="torch.compile the env's torch blocks (SimulationCfg.compile_env_step; default: the task's)",
     )
+    parser.add_argument(
+        "--capture_env_step",
+        choices=("on", "off"),
+        help="replay the env's torch blocks as CUDA graphs (SimulationCfg.capture_env_step; default: the task's)",
+    )
+    parser.add_argument(
+        "--ppo",
+        metavar="CLASS",
+        help="the PPO class, e.g. PPO (rsl_rl's own) or hiercpg.rl.ppo:GraphedPPO (default: the task's)",
+    )
     parser.add_argument("--distributed", action="store_true", help="multi-GPU under torchrun (one rank per GPU)")
     parser.add_argument("--video", action="store_true", help="record clips of 4 robots into <run>/videos/")
     parser.add_argument("--video_interval", type=positive_int, default=100, help="iterations between clips")
@@ -80,6 +90,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     from hiercpg.envs.descending_env import DescendingEnvCfg
     from hiercpg.registry import get_task
     from hiercpg.rl.distributed import configure_nccl, rank_setup
+    from hiercpg.rl.ppo import check_ppo_class
     from hiercpg.rl.runner import Runner, dump_config, new_run_dir
     from hiercpg.sim import resolve_device
 
@@ -104,6 +115,14 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if args.compile_env_step is not None:
         sim = dataclasses.replace(env_cfg.sim, compile_env_step=args.compile_env_step)
         env_cfg = dataclasses.replace(env_cfg, sim=sim)
+    if args.capture_env_step is not None:
+        sim = dataclasses.replace(env_cfg.sim, capture_env_step=args.capture_env_step == "on")
+        env_cfg = dataclasses.replace(env_cfg, sim=sim)
+    if args.ppo is not None:
+        check_ppo_class(args.ppo)
+        train_cfg = dataclasses.replace(
+            train_cfg, algorithm=dataclasses.replace(train_cfg.algorithm, class_name=args.ppo)
+        )
     if args.randomize_delay_ms is not None:
         policy_dt = env_cfg.physics_dt * env_cfg.decimation
         delay = randomised_delay(args.randomize_delay_ms, policy_dt, policy=args.randomize_delay_policy)

@@ -164,6 +164,9 @@ def test_actor_checkpoint_starts_the_actor_and_holds_it_while_the_critic_warms_u
         (["--critic_warmup", "-1"], "--critic_warmup must be 0 or more (got -1)"),
         (["--actor_checkpoint", "resources/policies/a1_descending.pt"], "is for task 'a1_descending'"),
         (["--randomize_delay_policy", "legs"], "invalid choice: 'legs'"),
+        (["--capture_env_step", "maybe"], "invalid choice: 'maybe'"),
+        (["--ppo", "hiercpg.rl.ppo:Nope"], "PPO class 'hiercpg.rl.ppo:Nope' cannot be found"),
+        (["--ppo", "torch:nn"], "'torch:nn' is not a PPO class"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path: Path, args: list[str], message: str) -> None:

@@ -241,3 +241,16 @@ class GraphedPPO(SyncFreePPO):
             getattr(static, name).copy_(getattr(batch, name))
         for target, source in zip(static.old_distribution_params, batch.old_distribution_params, strict=True):
             target.copy_(source)
+
+
+def check_ppo_class(name: str) -> type[PPO]:
+    """The PPO class a config's `class_name` names, or a ValueError that says what is wrong with the name."""
+    from rsl_rl.utils import resolve_callable
+
+    try:
+        cls = resolve_callable(name)
+    except (ImportError, AttributeError, ValueError, TypeError) as error:
+        raise ValueError(f"PPO class '{name}' cannot be found ({error})") from None
+    if not (isinstance(cls, type) and issubclass(cls, PPO)):
+        raise ValueError(f"'{name}' is not a PPO class (rsl_rl.algorithms.PPO or a subclass)")
+    return cls
