@@ -81,6 +81,20 @@ def test_tensors_rebound_after_a_capture_are_written_back_into_the_captured_ones
     assert normalizer._std is captured_std and torch.equal(captured_std, new_std)
 
 
+def test_graphed_ppo_acts_without_autograd_whoever_calls() -> None:
+    """A rollout step outside inference mode must leave no autograd graph behind in the actor (its
+    gradient accumulators would stay on the caller's CUDA stream and break the capture)."""
+    obs = TensorDict({"policy": torch.randn(NUM_ENVS, NUM_OBS)}, [NUM_ENVS])
+    graphed, plain = _algorithm(GraphedPPO, "cpu"), _algorithm(SyncFreePPO, "cpu")
+    for alg in (graphed, plain):
+        torch.manual_seed(0)
+        alg.act(obs)
+    assert plain.actor.distribution._distribution.loc.grad_fn is not None  # what the override prevents
+    assert graphed.actor.distribution._distribution.loc.grad_fn is None
+    assert torch.equal(graphed.transition.actions, plain.transition.actions)
+    assert torch.equal(graphed.transition.actions_log_prob, plain.transition.actions_log_prob)
+
+
 def test_a_resume_from_an_rsl_rl_checkpoint_keeps_the_rate_on_the_device(tmp_path: Path) -> None:
     theirs = _algorithm(PPO, "cpu", desired_kl=1e-6)
     _rollout_and_update(theirs, 0)

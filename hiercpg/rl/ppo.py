@@ -142,6 +142,13 @@ class GraphedPPO(SyncFreePPO):
         self._capture = self._capture and not self.use_mixed_precision
         self._stream = torch.cuda.Stream(device=self.device) if self._capture else None
 
+    def act(self, obs):
+        # Without autograd, whoever calls: the actor keeps its last distribution, so a rollout step with
+        # autograd on would keep the parameters' gradient accumulators alive on the caller's stream, and
+        # capturing a backward pass through them on our side stream fails (on an H100, session 10).
+        with torch.no_grad():
+            return super().act(obs)
+
     def _place_learning_rate_on_device(self, learning_rate: float) -> None:
         super()._place_learning_rate_on_device(learning_rate)
         self._graph = None  # a new lr tensor and restored optimizer state: capture again
