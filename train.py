@@ -11,6 +11,7 @@ import contextlib  # noqa: E402
 import dataclasses  # noqa: E402
 import signal  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import TYPE_CHECKING  # noqa: E402
 
 from hiercpg import LOGS_DIR  # noqa: E402
 from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail, positive_int  # noqa: E402
@@ -22,6 +23,9 @@ from hiercpg.rl.checkpoints import (  # noqa: E402
     critic_state,
     load_safe,
 )
+
+if TYPE_CHECKING:
+    from hiercpg.envs.config import EnvCfg
 
 
 def main(argv: list[str] | None = None) -> Path | None:
@@ -86,8 +90,6 @@ def main(argv: list[str] | None = None) -> Path | None:
 def _train(args: argparse.Namespace, started: float) -> Path | None:
     import torch
 
-    from hiercpg.delays import randomised_delay
-    from hiercpg.envs.descending_env import DescendingEnvCfg
     from hiercpg.registry import get_task
     from hiercpg.rl.distributed import configure_nccl, rank_setup
     from hiercpg.rl.ppo import check_ppo_class
@@ -107,26 +109,12 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     on_cpu = device == "cpu"
     num_envs = args.num_envs or (train_cfg.cpu_num_envs if on_cpu else env_cfg.num_envs)
     max_iterations = args.max_iterations or (train_cfg.cpu_max_iterations if on_cpu else train_cfg.max_iterations)
-    env_cfg = dataclasses.replace(env_cfg, num_envs=num_envs)
-    if args.spinal_checkpoint:
-        if not isinstance(env_cfg, DescendingEnvCfg):
-            raise UsageError(f"--spinal_checkpoint applies to hierarchical tasks, not to task '{task.name}'")
-        env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
-    if args.compile_env_step is not None:
-        sim = dataclasses.replace(env_cfg.sim, compile_env_step=args.compile_env_step)
-        env_cfg = dataclasses.replace(env_cfg, sim=sim)
-    if args.capture_env_step is not None:
-        sim = dataclasses.replace(env_cfg.sim, capture_env_step=args.capture_env_step == "on")
-        env_cfg = dataclasses.replace(env_cfg, sim=sim)
+    env_cfg = _env_cfg_from_flags(args, dataclasses.replace(env_cfg, num_envs=num_envs), task.name)
     if args.ppo is not None:
         check_ppo_class(args.ppo)
         train_cfg = dataclasses.replace(
             train_cfg, algorithm=dataclasses.replace(train_cfg.algorithm, class_name=args.ppo)
         )
-    if args.randomize_delay_ms is not None:
-        policy_dt = env_cfg.physics_dt * env_cfg.decimation
-        delay = randomised_delay(args.randomize_delay_ms, policy_dt, policy=args.randomize_delay_policy)
-        env_cfg = dataclasses.replace(env_cfg, delay=delay)
     train_cfg = dataclasses.replace(
         train_cfg,
         seed=rank.seed,
@@ -134,15 +122,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         experiment_name=args.experiment_name or train_cfg.experiment_name,
     )
     log_root = Path(args.log_root) / train_cfg.experiment_name
-    if args.critic_checkpoint and args.resume:
-        raise UsageError("--critic_checkpoint starts a new run; a resumed run brings its own critic")
-    if args.actor_checkpoint and args.resume:
-        raise UsageError("--actor_checkpoint starts a new run; a resumed run brings its own actor")
-    if args.critic_warmup is not None and args.critic_warmup < 0:
-        raise UsageError(f"--critic_warmup must be 0 or more (got {args.critic_warmup})")
-    warmup = args.critic_warmup
-    if warmup is None:
-        warmup = 50 if args.actor_checkpoint and not args.critic_checkpoint else 0
+    warmup = _critic_warmup_from_flags(args)
     resume_path = checkpoint_from_flags(log_root, args.load_run, args.checkpoint) if args.resume else None
 
     torch.manual_seed(rank.seed)
@@ -220,6 +200,41 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if env.recorder is not None:
         env.recorder.close()
     return run_dir
+
+
+def _env_cfg_from_flags(args: argparse.Namespace, env_cfg: EnvCfg, task_name: str) -> EnvCfg:
+    """The task's env config with what the flags change (spinal actor, env-step variant, sensor delays)."""
+    from hiercpg.delays import randomised_delay
+    from hiercpg.envs.descending_env import DescendingEnvCfg
+
+    if args.spinal_checkpoint:
+        if not isinstance(env_cfg, DescendingEnvCfg):
+            raise UsageError(f"--spinal_checkpoint applies to hierarchical tasks, not to task '{task_name}'")
+        env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
+    sim = env_cfg.sim
+    if args.compile_env_step is not None:
+        sim = dataclasses.replace(sim, compile_env_step=args.compile_env_step)
+    if args.capture_env_step is not None:
+        sim = dataclasses.replace(sim, capture_env_step=args.capture_env_step == "on")
+    env_cfg = dataclasses.replace(env_cfg, sim=sim)
+    if args.randomize_delay_ms is not None:
+        policy_dt = env_cfg.physics_dt * env_cfg.decimation
+        delay = randomised_delay(args.randomize_delay_ms, policy_dt, policy=args.randomize_delay_policy)
+        env_cfg = dataclasses.replace(env_cfg, delay=delay)
+    return env_cfg
+
+
+def _critic_warmup_from_flags(args: argparse.Namespace) -> int:
+    """Iterations in which only the critic learns; refuses start flags that contradict each other."""
+    if args.critic_checkpoint and args.resume:
+        raise UsageError("--critic_checkpoint starts a new run; a resumed run brings its own critic")
+    if args.actor_checkpoint and args.resume:
+        raise UsageError("--actor_checkpoint starts a new run; a resumed run brings its own actor")
+    if args.critic_warmup is not None and args.critic_warmup < 0:
+        raise UsageError(f"--critic_warmup must be 0 or more (got {args.critic_warmup})")
+    if args.critic_warmup is not None:
+        return args.critic_warmup
+    return 50 if args.actor_checkpoint and not args.critic_checkpoint else 0
 
 
 def _print_summary(runner, env, task: str, run_dir: Path, seconds: float) -> None:
