@@ -252,12 +252,15 @@ def main(argv: list[str] | None = None) -> list[dict]:
     )
     args = parser.parse_args(argv)
     from hiercpg.registry import get_task
+    from hiercpg.rl.ppo import check_ppo_class
     from hiercpg.sim import resolve_device
     from hiercpg.terrain.flat import FlatTerrain
 
     try:
         task = get_task(args.task)
         device = resolve_device(args.device)
+        for name in args.ppo:  # before any row is measured
+            check_ppo_class(name)
     except ValueError as error:
         fail(str(error))
     on_gpu = device.startswith("cuda")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from hiercpg import bench
 
 
@@ -20,3 +22,11 @@ def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
     assert all(row["collect_s"] > 0 and row["learn_s"] > 0 for row in trains)
     assert rows[1]["contacts"] > 0  # the robots stand on their courses' boxes, not in the pit
     assert "row=raw_terrain" in capsys.readouterr().out
+
+
+def test_a_bad_ppo_class_is_one_line_before_any_row(capsys) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        bench.main(["--num_envs", "4", "--steps", "2", "--ppo", "hiercpg.rl.ppo:Nope"])
+    assert exit_info.value.code == 2
+    captured = capsys.readouterr()
+    assert "PPO class 'hiercpg.rl.ppo:Nope' cannot be found" in captured.err and "row=" not in captured.out

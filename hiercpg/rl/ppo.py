@@ -16,6 +16,7 @@ import gc
 import torch
 from rsl_rl.algorithms import PPO
 from rsl_rl.storage.rollout_storage import RolloutStorage
+from tensordict import TensorDict
 
 
 class SyncFreePPO(PPO):
@@ -142,7 +143,7 @@ class GraphedPPO(SyncFreePPO):
         self._capture = self._capture and not self.use_mixed_precision
         self._stream = torch.cuda.Stream(device=self.device) if self._capture else None
 
-    def act(self, obs):
+    def act(self, obs: TensorDict) -> torch.Tensor:
         # Without autograd, whoever calls: the actor keeps its last distribution, so a rollout step with
         # autograd on would keep the parameters' gradient accumulators alive on the caller's stream, and
         # capturing a backward pass through them on our side stream fails (on an H100, session 10).
