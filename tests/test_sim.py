@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from unittest import mock
+
 import mujoco
+import numpy as np
 import torch
 import warp as wp
 
@@ -76,6 +79,34 @@ BALL_ON_A_SEAM = """
   </sensor>
 </mujoco>
 """
+
+
+def test_compile_ahead_names_every_module_a_step_launches_and_runs_no_kernel() -> None:
+    from hiercpg.sim.simulation import compile_ahead
+
+    sim = make_sim(2)
+    sim.qvel[:, 6:] = 1.0
+    before = sim.qpos.clone(), sim.qvel.clone(), sim.time.clone()
+    named = compile_ahead(sim._substeps, "cpu", max_workers=2)
+    assert all(torch.equal(a, b) for a, b in zip(before, (sim.qpos, sim.qvel, sim.time), strict=True))
+    launched: set[str] = set()
+    launch, launch_tiled = wp.launch, wp.launch_tiled
+
+    def spy(kernel: wp.Kernel, dim: object, *args: object, **kwargs: object) -> None:
+        if 0 not in np.atleast_1d(dim):  # an empty launch loads nothing
+            launched.add(kernel.module.name)
+        return launch(kernel, dim, *args, **kwargs)
+
+    def spy_tiled(kernel: wp.Kernel, **kwargs: object) -> None:
+        launched.add(kernel.module.name)
+        return launch_tiled(kernel, **kwargs)
+
+    spies = mock.patch.object(wp, "launch", spy), mock.patch.object(wp, "launch_tiled", spy_tiled)
+    with spies[0], spies[1], wp.ScopedDevice("cpu"):
+        sim._substeps()  # the real, eager step
+    assert (sim.time > before[2]).all()
+    assert "mujoco_warp._src.smooth" in named and any("narrowphase" in name for name in named)
+    assert set(named) == launched
 
 
 def test_contact_sensor_maxmatch_caps_the_matches_and_flags_an_overflow() -> None:

@@ -13,7 +13,9 @@ import gc
 import os
 import sys
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from unittest import mock
 
 import mujoco
 import mujoco_warp as mjw
@@ -65,6 +67,49 @@ def preload_kernels(device: str, module_names: tuple[str, ...] = STEP_MODULES, m
     workers = max_workers if max_workers is not None else min(len(modules), os.cpu_count() or 1)
     wp.force_load(device=device, modules=modules, max_workers=workers)
     return len(modules)
+
+
+def compile_ahead(launches: Callable[[], None], device: str, max_workers: int | None = None) -> list[str]:
+    """Compile the warp modules that `launches` would launch, in parallel threads, running none of its kernels.
+
+    MuJoCo Warp builds its per-model kernels (each its own module) while a step runs, so on an empty kernel
+    cache they compile one after another at their first launch. A dry run, with warp's launches replaced by
+    a recorder and both branches of its graph conditionals taken once, names them first. Returns the names
+    of the modules loaded."""
+    variants: dict[tuple[int, int | None], tuple[wp.Module, int | None]] = {}
+
+    def record(kernel: wp.Kernel, dim: object, block_dim: int | None) -> None:
+        if 0 in np.atleast_1d(dim):
+            return  # warp launches nothing and loads no module (a model without tendons, flexes, ...)
+        variants.setdefault((id(kernel.module), block_dim), (kernel.module, block_dim))
+
+    def launch(kernel: wp.Kernel, dim: object, *args: object, block_dim: int | None = None, **kwargs: object) -> None:
+        record(kernel, dim, args[10] if len(args) > 10 else block_dim)  # launch()'s 13th parameter
+
+    def launch_tiled(*args: object, **kwargs: object) -> None:
+        record(kwargs.get("kernel", args[0] if args else None), kwargs["dim"], kwargs["block_dim"])
+
+    def capture_if(condition: wp.array, on_true=None, on_false=None, stream=None, **kwargs: object) -> None:
+        for branch in (on_true, on_false):
+            if callable(branch):
+                branch(**kwargs)
+
+    def capture_while(condition: wp.array, while_body, stream=None, **kwargs: object) -> None:
+        if callable(while_body):
+            while_body(**kwargs)
+
+    with mock.patch.multiple(
+        wp, launch=launch, launch_tiled=launch_tiled, capture_if=capture_if, capture_while=capture_while
+    ):
+        launches()
+    workers = max_workers if max_workers is not None else min(len(variants), os.cpu_count() or 1)
+
+    def load(variant: tuple[wp.Module, int | None]) -> None:
+        wp.force_load(device=device, modules=[variant[0]], block_dim=variant[1], max_workers=1)
+
+    with ThreadPoolExecutor(max_workers=max(workers, 1)) as pool:
+        list(pool.map(load, variants.values()))
+    return sorted({module.name for module, _ in variants.values()})
 
 
 @dataclass(frozen=True)
@@ -180,6 +225,8 @@ class Simulation:
     def _capture(self, launches: Callable[[], None]) -> wp.Graph | None:
         """Run `launches` once eagerly (compiling its kernels), then capture it into a graph if possible."""
         with wp.ScopedDevice(self.wp_device):
+            if self.cfg.preload_kernels:
+                compile_ahead(launches, self.device)
             launches()
             if not self._can_capture():
                 return None
