@@ -130,7 +130,8 @@ class SimulationCfg:
     """Also replay the env's torch work around the physics as CUDA graphs (hiercpg.sim.TorchGraph; CUDA only;
     tests/test_torch_graph.py compares it with the eager step on the GPU)."""
     preload_kernels: bool = True
-    """Compile the warp modules the step uses in parallel before the first step (preload_kernels())."""
+    """Compile the warp modules the step uses in parallel before the first step: the import-time ones
+    (preload_kernels()) and MuJoCo Warp's per-model ones (compile_ahead(), before each capture)."""
     compile_env_step: str = "off"
     """torch.compile (inductor) the env's torch blocks, fusing their hundreds of small ops: "off", "cuda" (on
     CUDA devices only) or "always" (warp's CPU device too; tests/test_compiled_step.py checks it there)."""
