@@ -109,6 +109,21 @@ def test_compile_ahead_names_every_module_a_step_launches_and_runs_no_kernel() -
     assert set(named) == launched
 
 
+def test_a_failed_compile_ahead_warns_and_the_step_compiles_lazily(capsys, monkeypatch) -> None:
+    from hiercpg.sim import simulation
+
+    def broken(launches, device, max_workers=None):
+        raise RuntimeError("an unknown launch")
+
+    monkeypatch.setattr(simulation, "compile_ahead", broken)
+    sim = make_sim(1)
+    sim.step()
+    assert (sim.time > 0).all()
+    assert "compiling the step's kernels ahead failed; they compile at first launch (an unknown launch)" in (
+        capsys.readouterr().out
+    )
+
+
 def test_contact_sensor_maxmatch_caps_the_matches_and_flags_an_overflow() -> None:
     """A ball resting on the seam of two boxes touches both: one match too few sets MuJoCo Warp's
     CONTACT_MATCH bit (64, so the env resets the world); two give the model default's force."""

@@ -227,7 +227,13 @@ class Simulation:
         """Run `launches` once eagerly (compiling its kernels), then capture it into a graph if possible."""
         with wp.ScopedDevice(self.wp_device):
             if self.cfg.preload_kernels:
-                compile_ahead(launches, self.device)
+                try:
+                    compile_ahead(launches, self.device)
+                except Exception as error:  # an engine path the dry run does not know: warp's lazy compile
+                    print(
+                        "hiercpg: warning: compiling the step's kernels ahead failed; "
+                        f"they compile at first launch ({error})"
+                    )
             launches()
             if not self._can_capture():
                 return None
