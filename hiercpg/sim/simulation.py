@@ -55,7 +55,7 @@ STEP_MODULES = (
     "hiercpg.terrain.kernels",
 )
 """The warp modules of import time that one env step launches (MuJoCo Warp's per-model kernels are built
-during the first step, each its own module, and cannot be compiled ahead)."""
+while a step runs, each its own module: compile_ahead() finds those with a dry run of the step)."""
 
 
 def preload_kernels(device: str, module_names: tuple[str, ...] = STEP_MODULES, max_workers: int | None = None) -> int:
@@ -224,7 +224,8 @@ class Simulation:
         self._graph = self._capture(substeps)
 
     def _capture(self, launches: Callable[[], None]) -> wp.Graph | None:
-        """Run `launches` once eagerly (compiling its kernels), then capture it into a graph if possible."""
+        """Compile `launches`' kernels ahead (SimulationCfg.preload_kernels), run it once eagerly (compiling
+        whatever is left), then capture it into a graph if possible."""
         with wp.ScopedDevice(self.wp_device):
             if self.cfg.preload_kernels:
                 try:
