@@ -6,7 +6,9 @@
 Rows, for each num_envs (same compiled robot model, same device):
   raw_flat     mujoco_warp.step of the robot on flat ground (the task's robot and physics dt) with the
                motors replaced by position servos holding the nominal stance (Kp, Kd of the task): the
-               engine's own cost for this robot, standing. Every ratio_to_raw divides by this row.
+               engine's own cost for this robot, standing, with its sensors at every step (mujoco_warp.step
+               as it comes; the env evaluates them on the last substep only). Every ratio_to_raw divides
+               by this row.
   raw_terrain  the same on the task's terrain (curriculum tasks only): what the terrain costs the engine.
   physics      the env's own physics graph alone (CPG + IK + PD kernel + mujoco_warp.step, decimation x),
                from the standing start.
@@ -75,7 +77,7 @@ def bench_raw(env, steps: int, on_terrain: bool = False) -> dict:
     cfg = env.cfg
     terrain = env.terrain if on_terrain else FlatTerrainCfg().make(env.num_envs, env.device)
     model = _servo_model(build_model(cfg, terrain), cfg.pd.kp, cfg.pd.kd, cfg.pd.torque_limit)
-    sim = Simulation(model, env.num_envs, env.device, cfg.sim)
+    sim = Simulation(model, env.num_envs, env.device, dataclasses.replace(cfg.sim, sensors_every_substep=True))
     if on_terrain:  # the robots where the env put them, on the boxes of their courses (they stand still)
         env.terrain.place_boxes(env.sim.qpos[:, 0:3])
         sim.qpos[:] = env.sim.qpos
@@ -245,6 +247,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
         help="contacts one contact sensor may match per world (SimulationCfg; default: the model's 64)",
     )
     parser.add_argument(
+        "--sensors_every_substep",
+        action="store_true",
+        help="the env evaluates MuJoCo's sensors at every substep, as raw_flat does (default: the last one only)",
+    )
+    parser.add_argument(
         "--ppo",
         nargs="+",
         default=["hiercpg.rl.ppo:GraphedPPO", "hiercpg.rl.ppo:SyncFreePPO", "PPO"],
@@ -269,10 +276,14 @@ def main(argv: list[str] | None = None) -> list[dict]:
     card = torch.cuda.get_device_name(device) if on_gpu else "cpu"
     variants = args.variants or (list(VARIANTS) if on_gpu else ["eager"])
     rows = []
+    sim_overrides = {}  # SimulationCfg fields the flags change, also written into every row
+    if args.contact_sensor_maxmatch:
+        sim_overrides["contact_sensor_maxmatch"] = args.contact_sensor_maxmatch
+    if args.sensors_every_substep:
+        sim_overrides["sensors_every_substep"] = True
 
     def emit(row: dict) -> dict:
-        maxmatch = {"contact_sensor_maxmatch": args.contact_sensor_maxmatch} if args.contact_sensor_maxmatch else {}
-        rows.append({"task": task.name, "device": card, **maxmatch, **row})
+        rows.append({"task": task.name, "device": card, **sim_overrides, **row})
         _emit(rows[-1], args.json)
         return row
 
@@ -281,9 +292,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         for variant in variants:
             capture, compile_blocks = VARIANTS[variant]
             compile_mode = "always" if compile_blocks else "off"
-            sim = dataclasses.replace(task.make_env_cfg().sim, capture_env_step=capture, compile_env_step=compile_mode)
-            if args.contact_sensor_maxmatch:
-                sim = dataclasses.replace(sim, contact_sensor_maxmatch=args.contact_sensor_maxmatch)
+            sim = dataclasses.replace(
+                task.make_env_cfg().sim, capture_env_step=capture, compile_env_step=compile_mode, **sim_overrides
+            )
             env_cfg = dataclasses.replace(task.make_env_cfg(), num_envs=num_envs, sim=sim)
             if args.spinal_checkpoint:
                 env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)

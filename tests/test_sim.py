@@ -10,6 +10,7 @@ import torch
 import warp as wp
 
 from hiercpg import A1_XML
+from hiercpg.envs.robot import foot_sensor_columns
 from hiercpg.sim import Simulation, SimulationCfg
 from hiercpg.terrain import FlatTerrain, FlatTerrainCfg
 
@@ -142,3 +143,40 @@ def test_contact_sensor_maxmatch_caps_the_matches_and_flags_an_overflow() -> Non
     assert (default.sensordata[:, 0] == 2).all()  # "found": the sensor matched both contacts
     assert torch.allclose(two.sensordata, default.sensordata)
     assert not torch.allclose(one.sensordata, default.sensordata)  # one of the two boxes' forces is lost
+
+
+def test_sensors_on_the_last_substep_only_give_the_same_state_and_sensordata() -> None:
+    """Skipping the sensors on all but the last substep changes no physics and no value step() leaves,
+    and launches the contact sensors' sort once per step instead of once per substep."""
+    sims = []
+    for every in (True, False):
+        spec = mujoco.MjSpec.from_file(str(A1_XML))
+        FlatTerrain(FlatTerrainCfg(), 2, "cpu").add_to_spec(spec)
+        sim = Simulation(spec.compile(), 2, "cpu", SimulationCfg(sensors_every_substep=every))
+        sim.set_substeps(lambda: None, 4)
+        sim.qvel[:, 6:] = torch.tensor([[0.5], [-0.5]])
+        sims.append(sim)
+    for _ in range(3):  # the default pose presses the feet into the ground: contact forces
+        for sim in sims:
+            sim.step()
+    every, last = sims
+    feet = every.sensordata[:, foot_sensor_columns(every.sensor_slice)].view(2, 4, 4)
+    assert (feet[..., 0] > 0).any() and feet[..., 1:].abs().sum() > 0
+    for name in ("qpos", "qvel", "sensordata"):
+        assert torch.equal(getattr(every, name), getattr(last, name)), name
+    sorts: list[str] = []
+    launch_tiled = wp.launch_tiled  # MuJoCo Warp launches the contact sort as a tiled kernel
+
+    def spy(kernel: wp.Kernel, *args: object, **kwargs: object) -> None:
+        if "contact_sort" in kernel.key:
+            sorts.append(kernel.key)
+        return launch_tiled(kernel, *args, **kwargs)
+
+    counts = {}
+    for sim in sims:
+        sorts.clear()
+        with mock.patch.object(wp, "launch_tiled", spy), wp.ScopedDevice("cpu"):
+            sim._substeps()
+        counts[sim.cfg.sensors_every_substep] = len(sorts)
+        assert sim.model.opt.disableflags == sim.mj_model.opt.disableflags  # restored after the step
+    assert counts == {True: 4, False: 1}

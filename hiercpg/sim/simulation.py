@@ -124,6 +124,10 @@ class SimulationCfg:
     """Contacts one contact sensor may match per world (MuJoCo Warp sorts that many every substep for each
     sensor); None keeps the model's (64 unless the MJCF sets it). A match past it sets an overflow bit and
     the world is reset, as for the other buffers."""
+    sensors_every_substep: bool = False
+    """Evaluate MuJoCo's sensors at every substep. Off: only at the last substep of a step(), the one whose
+    sensordata callers read (MuJoCo's sensors hold no history, so the values are the same); the contact
+    sensors' match and sort kernels are the largest of the physics after the solver."""
     use_graph: bool = True
     """Capture the decimation loop into one graph (CUDA with a mempool, or warp's CPU device)."""
     capture_env_step: bool = True
@@ -215,10 +219,19 @@ class Simulation:
         pre_substep must only launch warp work (it runs once, at capture time, when a graph is used).
         """
 
+        opt = self.model.opt
+        sensors_on = opt.disableflags
+        sensors_off = sensors_on if self.cfg.sensors_every_substep else sensors_on | int(mjw.DisableBit.SENSOR)
+
         def substeps() -> None:
-            for _ in range(decimation):
-                pre_substep()
-                mjw.step(self.model, self.data)
+            # disableflags is read while launching (at capture time, with a graph), not on the device
+            try:
+                for substep in range(decimation):
+                    pre_substep()
+                    opt.disableflags = sensors_on if substep == decimation - 1 else sensors_off
+                    mjw.step(self.model, self.data)
+            finally:
+                opt.disableflags = sensors_on
 
         self._substeps = substeps
         self._graph = self._capture(substeps)
