@@ -180,3 +180,31 @@ def test_sensors_on_the_last_substep_only_give_the_same_state_and_sensordata() -
         counts[sim.cfg.sensors_every_substep] = len(sorts)
         assert sim.model.opt.disableflags == sim.mj_model.opt.disableflags  # restored after the step
     assert counts == {True: 4, False: 1}
+
+
+DELAYED_SENSOR = """
+<mujoco>
+  <worldbody><body><joint name="hinge"/><geom size="0.1"/></body></worldbody>
+  <sensor><jointpos joint="hinge" nsample="3" delay="0.002"/></sensor>
+</mujoco>
+"""
+
+
+def test_sensors_are_skipped_on_early_substeps_unless_a_sensor_keeps_a_history() -> None:
+    from hiercpg.sim import simulation
+
+    flags_seen: list[bool] = []
+    step = simulation.mjw.step
+
+    def spy(model, data) -> None:
+        flags_seen.append(bool(model.opt.disableflags & simulation.mjw.DisableBit.SENSOR))
+        return step(model, data)
+
+    delayed = mujoco.MjModel.from_xml_string(DELAYED_SENSOR)
+    for mj_model, expected in ((make_sim(1).mj_model, [True, True, False]), (delayed, [False, False, False])):
+        sim = Simulation(mj_model, 1, "cpu", SimulationCfg(use_graph=False, preload_kernels=False))
+        sim.set_substeps(lambda: None, 3)
+        flags_seen.clear()
+        with mock.patch.object(simulation.mjw, "step", spy):
+            sim.step()
+        assert flags_seen == expected

@@ -112,6 +112,12 @@ def compile_ahead(launches: Callable[[], None], device: str, max_workers: int | 
     return sorted({module.name for module, _ in variants.values()})
 
 
+def sensors_keep_history(mj_model: mujoco.MjModel) -> bool:
+    """Whether any sensor samples into a history buffer (MuJoCo's sensor nsample, delay or interval): those
+    need every substep, so Simulation then evaluates the sensors at every substep."""
+    return bool(mj_model.sensor_history[:, 0].any() or mj_model.sensor_delay.any() or mj_model.sensor_interval.any())
+
+
 @dataclass(frozen=True)
 class SimulationCfg:
     """MuJoCo Warp buffer sizes and graph use."""
@@ -126,8 +132,9 @@ class SimulationCfg:
     the world is reset, as for the other buffers."""
     sensors_every_substep: bool = False
     """Evaluate MuJoCo's sensors at every substep. Off: only at the last substep of a step(), the one whose
-    sensordata callers read (MuJoCo's sensors hold no history, so the values are the same); the contact
-    sensors' match and sort kernels are the largest of the physics after the solver."""
+    sensordata callers read (the same values: a sensor without a history buffer reads the current state;
+    models with delayed or sampled sensors keep every substep); the contact sensors' match and sort kernels
+    are the largest of the physics after the solver."""
     use_graph: bool = True
     """Capture the decimation loop into one graph (CUDA with a mempool, or warp's CPU device)."""
     capture_env_step: bool = True
@@ -221,7 +228,8 @@ class Simulation:
 
         opt = self.model.opt
         sensors_on = opt.disableflags
-        sensors_off = sensors_on if self.cfg.sensors_every_substep else sensors_on | int(mjw.DisableBit.SENSOR)
+        skip_sensors = not (self.cfg.sensors_every_substep or sensors_keep_history(self.mj_model))
+        sensors_off = sensors_on | int(mjw.DisableBit.SENSOR) if skip_sensors else sensors_on
 
         def substeps() -> None:
             # disableflags is read while launching (at capture time, with a graph), not on the device
