@@ -15,11 +15,15 @@ from hiercpg.sim import Simulation, SimulationCfg
 from hiercpg.terrain import FlatTerrain, FlatTerrainCfg
 
 
-def make_sim(num_envs: int = 3) -> Simulation:
+def a1_on_flat(num_envs: int) -> mujoco.MjModel:
     spec = mujoco.MjSpec.from_file(str(A1_XML))
     FlatTerrain(FlatTerrainCfg(), num_envs, "cpu").add_to_spec(spec)
-    sim = Simulation(spec.compile(), num_envs, "cpu", SimulationCfg())
-    sim.set_substeps(lambda: None, 2)
+    return spec.compile()
+
+
+def make_sim(num_envs: int = 3, cfg: SimulationCfg | None = None, decimation: int = 2) -> Simulation:
+    sim = Simulation(a1_on_flat(num_envs), num_envs, "cpu", cfg or SimulationCfg())
+    sim.set_substeps(lambda: None, decimation)
     return sim
 
 
@@ -148,14 +152,9 @@ def test_contact_sensor_maxmatch_caps_the_matches_and_flags_an_overflow() -> Non
 def test_sensors_on_the_last_substep_only_give_the_same_state_and_sensordata() -> None:
     """Skipping the sensors on all but the last substep changes no physics and no value step() leaves,
     and launches the contact sensors' sort once per step instead of once per substep."""
-    sims = []
-    for every in (True, False):
-        spec = mujoco.MjSpec.from_file(str(A1_XML))
-        FlatTerrain(FlatTerrainCfg(), 2, "cpu").add_to_spec(spec)
-        sim = Simulation(spec.compile(), 2, "cpu", SimulationCfg(sensors_every_substep=every))
-        sim.set_substeps(lambda: None, 4)
+    sims = [make_sim(2, SimulationCfg(sensors_every_substep=every), decimation=4) for every in (True, False)]
+    for sim in sims:
         sim.qvel[:, 6:] = torch.tensor([[0.5], [-0.5]])
-        sims.append(sim)
     for _ in range(3):  # the default pose presses the feet into the ground: contact forces
         for sim in sims:
             sim.step()
@@ -201,7 +200,7 @@ def test_sensors_are_skipped_on_early_substeps_unless_a_sensor_keeps_a_history()
         return step(model, data)
 
     delayed = mujoco.MjModel.from_xml_string(DELAYED_SENSOR)
-    for mj_model, expected in ((make_sim(1).mj_model, [True, True, False]), (delayed, [False, False, False])):
+    for mj_model, expected in ((a1_on_flat(1), [True, True, False]), (delayed, [False, False, False])):
         sim = Simulation(mj_model, 1, "cpu", SimulationCfg(use_graph=False, preload_kernels=False))
         sim.set_substeps(lambda: None, 3)
         flags_seen.clear()
