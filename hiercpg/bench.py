@@ -28,6 +28,7 @@ Physics steps/s = policy steps/s x decimation.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import gc
@@ -261,7 +262,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
     from hiercpg.registry import get_task
     from hiercpg.rl.ppo import check_ppo_class
     from hiercpg.sim import resolve_device
-    from hiercpg.terrain.flat import FlatTerrain
 
     try:
         task = get_task(args.task)
@@ -276,16 +276,23 @@ def main(argv: list[str] | None = None) -> list[dict]:
     card = torch.cuda.get_device_name(device) if on_gpu else "cpu"
     variants = args.variants or (list(VARIANTS) if on_gpu else ["eager"])
     rows = []
+    row_out = sys.stdout  # the rows only: what the measured code prints (rsl_rl's model summaries) goes to stderr
     sim_overrides = {}  # SimulationCfg fields the flags change, also written into every row
     if args.contact_sensor_maxmatch:
         sim_overrides["contact_sensor_maxmatch"] = args.contact_sensor_maxmatch
     if args.sensors_every_substep:
         sim_overrides["sensors_every_substep"] = True
 
-    def emit(row: dict) -> dict:
-        rows.append({"task": task.name, "device": card, **sim_overrides, **row})
-        _emit(rows[-1], args.json)
-        return row
+    with contextlib.redirect_stdout(sys.stderr):
+        for row in _measured_rows(task, device, sizes, steps, variants, sim_overrides, args):
+            rows.append({"task": task.name, "device": card, **sim_overrides, **row})
+            _emit(rows[-1], args.json, row_out)
+    return rows
+
+
+def _measured_rows(task, device: str, sizes: list[int], steps: int, variants: list[str], sim_overrides: dict, args):
+    """Every row, in the order it is measured (raw, physics, then env, physics_in_env and train per variant)."""
+    from hiercpg.terrain.flat import FlatTerrain
 
     for num_envs in sizes:
         raw = None
@@ -300,33 +307,30 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
             env = task.env_class(env_cfg, device)
             if raw is None:  # the same engine baselines for every env variant
-                raw = emit(bench_raw(env, steps))
+                raw = bench_raw(env, steps)
+                yield raw
                 if not isinstance(env.terrain, FlatTerrain):
-                    emit(bench_raw(env, steps, on_terrain=True))
-                emit(bench_physics(env, steps))
+                    yield bench_raw(env, steps, on_terrain=True)
+                yield bench_physics(env, steps)
             env_row = bench_env(env, steps)
             env_row["ratio_to_raw"] = round(env_row["policy_steps_per_s"] / raw["policy_steps_per_s"], 3)
             loaded = bench_physics_in_env(env, steps)
             env_row["ratio_to_physics_in_env"] = round(env_row["policy_steps_per_s"] / loaded["policy_steps_per_s"], 3)
-            emit({**env_row, "variant": variant})
-            emit({**loaded, "variant": variant})
+            yield {**env_row, "variant": variant}
+            yield {**loaded, "variant": variant}
             for ppo in args.ppo:
                 base = task.make_train_cfg()
                 train_cfg = dataclasses.replace(base, algorithm=dataclasses.replace(base.algorithm, class_name=ppo))
-                emit({**bench_train(env, train_cfg, task.name, args.train_iterations), "variant": variant, "ppo": ppo})
+                yield {**bench_train(env, train_cfg, task.name, args.train_iterations), "variant": variant, "ppo": ppo}
             del env
             gc.collect()  # the env's graphs and warp arrays, before the next env takes the memory
     if args.cold_start:
-        emit(bench_cold_start(task.name, sizes[0], device))
-    return rows
+        yield bench_cold_start(task.name, sizes[0], device)
 
 
-def _emit(row: dict, as_json: bool) -> None:
-    if as_json:
-        print(json.dumps(row), flush=True)
-        return
-    cells = [f"{k}={v}" for k, v in row.items()]
-    print(" | ".join(cells), flush=True)
+def _emit(row: dict, as_json: bool, out) -> None:
+    text = json.dumps(row) if as_json else " | ".join(f"{k}={v}" for k, v in row.items())
+    print(text, file=out, flush=True)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,11 @@ def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
     assert [row["ppo"] for row in trains] == [*ours, "PPO"]  # ours and rsl_rl's update
     assert all(row["collect_s"] > 0 and row["learn_s"] > 0 for row in trains)
     assert rows[1]["contacts"] > 0  # the robots stand on their courses' boxes, not in the pit
-    assert "row=raw_terrain" in capsys.readouterr().out
+    lines = capsys.readouterr().out.splitlines()
+    # stdout holds the rows and nothing else (rsl_rl's model summaries and warp's messages go to stderr),
+    # so `--json > rows.jsonl` is one JSON object per line.
+    assert len(lines) == len(rows) and all(" | row=" in line for line in lines), lines[:3]
+    assert "row=raw_terrain" in lines[1]
 
 
 def test_a_bad_ppo_class_is_one_line_before_any_row(capsys) -> None:
