@@ -24,7 +24,7 @@ def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
     lines = capsys.readouterr().out.splitlines()
     # stdout holds the rows and nothing else (rsl_rl's model summaries and warp's messages go to stderr),
     # so `--json > rows.jsonl` is one JSON object per line.
-    assert len(lines) == len(rows) and all(" | row=" in line for line in lines), lines[:3]
+    assert [line for line in lines if " | row=" not in line] == [] and len(lines) == len(rows)
     assert "row=raw_terrain" in lines[1]
 
 
