@@ -299,10 +299,11 @@ def _measured_rows(task, device: str, sizes: list[int], steps: int, variants: li
         for variant in variants:
             capture, compile_blocks = VARIANTS[variant]
             compile_mode = "always" if compile_blocks else "off"
+            env_cfg = task.make_env_cfg()
             sim = dataclasses.replace(
-                task.make_env_cfg().sim, capture_env_step=capture, compile_env_step=compile_mode, **sim_overrides
+                env_cfg.sim, capture_env_step=capture, compile_env_step=compile_mode, **sim_overrides
             )
-            env_cfg = dataclasses.replace(task.make_env_cfg(), num_envs=num_envs, sim=sim)
+            env_cfg = dataclasses.replace(env_cfg, num_envs=num_envs, sim=sim)
             if args.spinal_checkpoint:
                 env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
             env = task.env_class(env_cfg, device)
