@@ -24,10 +24,15 @@ from hiercpg.rl.checkpoints import CheckpointError
 
 
 def eval_env_cfg(base: EnvCfg, num_envs: int, vx: float, duration: float) -> EnvCfg:
-    """The task's env with a fixed command, no observation noise and episodes longer than the run."""
+    """The task's env with a fixed command, no observation noise, no pushes and episodes longer than the run.
+
+    A randomised task (the robust variant) still draws its robots (masses, friction, gains): those are the
+    robots it is meant for; only the pushes go, which would measure recovery rather than tracking.
+    """
     return dataclasses.replace(
         base,
         num_envs=num_envs,
+        randomization=dataclasses.replace(base.randomization, push_interval_s=None),
         episode_length_s=duration + 1.0,
         commands=CommandCfg(
             vx_range=(vx, vx), vy_range=(0.0, 0.0), yaw_rate_range=(0.0, 0.0), resampling_time_s=duration + 1.0

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from hiercpg import eval as evaluation
+from hiercpg.registry import get_task
 
 
 def test_eval_reports_tracking_and_falls_of_the_committed_policy(capsys) -> None:
@@ -20,6 +21,16 @@ def test_eval_reports_tracking_and_falls_of_the_committed_policy(capsys) -> None
     assert printed["num_envs"] == 2 and 0 <= printed["falls"] <= 2
     if printed["falls"] < 2:  # the walking policy moves forward within a second of the command
         assert printed["mean_vx"] > 0.2
+
+
+def test_eval_env_keeps_the_robust_robots_and_drops_the_pushes() -> None:
+    base = get_task("a1_spinal_robust").make_env_cfg()
+    assert base.randomization.push_interval_s  # the task pushes while it trains
+    cfg = evaluation.eval_env_cfg(base, num_envs=3, vx=1.5, duration=4.0)
+    assert cfg.randomization.push_interval_s is None
+    assert cfg.randomization.friction_scale == base.randomization.friction_scale
+    assert cfg.commands.vx_range == (1.5, 1.5) and cfg.episode_length_s > 4.0
+    assert not cfg.observations.add_noise
 
 
 @pytest.mark.parametrize(
