@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import itertools
 import json
 import subprocess
 import sys
@@ -199,7 +201,13 @@ def test_rhythm_command_reports_the_cpg_frequency_per_terrain_for_both_policies(
     assert [r["source"] for r in rows] == ["policy", "compare"]
     low, high = CpgCfg().frequency_range_hz
     assert all(low - 1e-3 <= r["frequency_hz"] <= high + 1e-3 and r["amplitude"] > 0 for r in rows)
-    assert (tmp_path / "out" / "rhythm.csv").is_file()
+    assert (tmp_path / "out" / "rhythm.csv").is_file() and (tmp_path / "out" / "rhythm.png").is_file()
+    with open(tmp_path / "out" / "rhythm_trace.csv") as f:
+        trace = list(csv.DictReader(f))
+    assert {(r["source"], r["terrain"]) for r in trace} == {("policy", "flat"), ("compare", "flat")}
+    times = [float(r["t"]) for r in trace if r["source"] == "policy"]
+    assert times[0] == pytest.approx(0.01) and all(b > a for a, b in itertools.pairwise(times))
+    assert all(-0.5 < float(r["FR_z_exec"]) < 0.0 for r in trace)  # the foot below its hip
 
 
 def test_the_difference_is_taken_cell_by_cell() -> None:

@@ -7,17 +7,21 @@ Phase 3 (a1_joint) lets the spinal policy change; this puts a policy on the six 
 experiment (hiercpg.experiments.delays.TERRAINS) and reports, per terrain, the mean CPG frequency nu / 2 pi
 [Hz] and amplitude r of the robots while they walk (until each reaches the end or falls), their spread
 over robots, and the success share. With --compare the second policy runs the same terrains (e.g. the
-frozen climbing pair against the jointly fine-tuned one). Writes rhythm.csv.
+frozen climbing pair against the jointly fine-tuned one). Writes rhythm.csv, rhythm_trace.csv (robot 0's
+front-right foot per step: spinal target, offsets, executed, in the hip frame) and rhythm.png (that foot's
+executed height until robot 0 reaches the end or falls, one panel per terrain, the policies overlaid).
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import torch
 
 from hiercpg.cli import UsageError, fail, positive_int, print_row
 from hiercpg.experiments.common import (
+    FootTrace,
     PolicySource,
     add_compare_args,
     course_env_cfg,
@@ -26,6 +30,7 @@ from hiercpg.experiments.common import (
     outcome,
     parse_experiment_args,
     policy_sources,
+    save_figure,
     source_env,
     walk_course,
     write_csv,
@@ -34,8 +39,8 @@ from hiercpg.experiments.delays import TERRAINS, course
 from hiercpg.rl.checkpoints import CheckpointError
 
 
-def run_terrain(terrain: str, source: PolicySource, vx: float, trials: int, device: str) -> dict:
-    """The rhythm of `trials` robots of one policy on one terrain."""
+def run_terrain(terrain: str, source: PolicySource, vx: float, trials: int, device: str) -> tuple[dict, list[dict]]:
+    """The rhythm of `trials` robots of one policy on one terrain, and robot 0's front-right foot trace."""
     cfg = course_env_cfg(course(terrain), source.env_cfg)
     course_end = cfg.terrain.course_end
     duration = course_end / vx * 1.5 + 3.0
@@ -44,8 +49,11 @@ def run_terrain(terrain: str, source: PolicySource, vx: float, trials: int, devi
     frequency_sum = torch.zeros(trials, device=device)
     amplitude_sum = torch.zeros(trials, device=device)
     walking_steps = torch.zeros(trials, device=device)
+    trace = FootTrace(env, 0, ("FR",))
 
     def record(step: int, reached: torch.Tensor, fell: torch.Tensor) -> None:
+        if not bool(reached[0] | fell[0]):  # robot 0 still on its way (a fallen robot is reset)
+            trace.record((step + 1) * env.dt)
         walking = (~reached & ~fell).float()
         frequency_sum.add_(env.cpg.nu.mean(dim=1) / (2.0 * math.pi) * walking)
         amplitude_sum.add_(env.cpg.r.mean(dim=1) * walking)
@@ -54,7 +62,7 @@ def run_terrain(terrain: str, source: PolicySource, vx: float, trials: int, devi
     reached, fell = walk_course(env, policy, duration, course_end, record)
     steps = walking_steps.clamp(min=1.0)
     frequency, amplitude = frequency_sum / steps, amplitude_sum / steps
-    return {
+    summary = {
         "terrain": terrain,
         "frequency_hz": round(frequency.mean().item(), 3),
         "frequency_spread_hz": round(frequency.std().item(), 3) if trials > 1 else 0.0,
@@ -62,6 +70,27 @@ def run_terrain(terrain: str, source: PolicySource, vx: float, trials: int, devi
         "success": round(outcome(reached, fell).float().mean().item(), 3),
         "trials": trials,
     }
+    return summary, trace.rows
+
+
+def plot(traces: dict[tuple[str, str], list[dict]], terrains: list[str], path: Path) -> None:
+    """Robot 0's executed FR foot height per terrain, one line per policy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(terrains), 1, figsize=(8, 1.6 * len(terrains) + 0.6), sharex=True, squeeze=False)
+    for ax, terrain in zip(axes[:, 0], terrains, strict=True):
+        for (name, trace_terrain), rows in traces.items():
+            if trace_terrain == terrain:
+                ax.plot([r["t"] for r in rows], [r["FR_z_exec"] for r in rows], lw=1, label=name)
+        ax.set_ylabel(f"{terrain}\nFR z [m]", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=2)
+    axes[-1, 0].set_xlabel("time [s] (robot 0, executed foot height in the hip frame)")
+    fig.tight_layout()
+    save_figure(fig, path)
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
@@ -74,17 +103,17 @@ def main(argv: list[str] | None = None) -> list[dict]:
     sources = policy_sources(args)
     from hiercpg.sim import resolve_device
 
-    rows = []
+    rows, trace_rows = [], []
+    traces: dict[tuple[str, str], list[dict]] = {}
     try:
         device = resolve_device(args.device)
         for terrain in args.terrains:
             for name, source in sources.items():
-                row = {
-                    "source": name,
-                    "task": source.task.name,
-                    **run_terrain(terrain, source, args.vx, args.trials, device),
-                }
+                summary, trace = run_terrain(terrain, source, args.vx, args.trials, device)
+                row = {"source": name, "task": source.task.name, **summary}
                 rows.append(row)
+                traces[f"{name}: {source.task.name}", terrain] = trace
+                trace_rows += [{"source": name, "terrain": terrain, **r} for r in trace]
                 print_row(
                     row,
                     args.json,
@@ -94,6 +123,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
     write_csv(args.out / "rhythm.csv", rows)
+    write_csv(args.out / "rhythm_trace.csv", trace_rows)
+    plot(traces, args.terrains, args.out / "rhythm.png")
     return rows
 
 
