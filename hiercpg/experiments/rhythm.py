@@ -123,7 +123,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
     write_csv(args.out / "rhythm.csv", rows)
-    write_csv(args.out / "rhythm_trace.csv", trace_rows)
+    if trace_rows:  # empty only if every robot 0 fell on its first step
+        write_csv(args.out / "rhythm_trace.csv", trace_rows)
     plot(traces, args.terrains, args.out / "rhythm.png")
     return rows
 
