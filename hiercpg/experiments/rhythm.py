@@ -73,8 +73,8 @@ def run_terrain(terrain: str, source: PolicySource, vx: float, trials: int, devi
     return summary, trace.rows
 
 
-def plot(traces: dict[tuple[str, str], list[dict]], terrains: list[str], path: Path) -> None:
-    """Robot 0's executed FR foot height per terrain, one line per policy."""
+def plot(trace_rows: list[dict], labels: dict[str, str], terrains: list[str], path: Path) -> None:
+    """Robot 0's executed FR foot height per terrain, one line per policy (labels: source -> legend)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -82,9 +82,9 @@ def plot(traces: dict[tuple[str, str], list[dict]], terrains: list[str], path: P
 
     fig, axes = plt.subplots(len(terrains), 1, figsize=(8, 1.6 * len(terrains) + 0.6), sharex=True, squeeze=False)
     for ax, terrain in zip(axes[:, 0], terrains, strict=True):
-        for (name, trace_terrain), rows in traces.items():
-            if trace_terrain == terrain:
-                ax.plot([r["t"] for r in rows], [r["FR_z_exec"] for r in rows], lw=1, label=name)
+        for name, label in labels.items():
+            rows = [r for r in trace_rows if r["source"] == name and r["terrain"] == terrain]
+            ax.plot([r["t"] for r in rows], [r["FR_z_exec"] for r in rows], lw=1, label=label)
         ax.set_ylabel(f"{terrain}\nFR z [m]", fontsize=8)
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7, ncol=2)
@@ -104,7 +104,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
     from hiercpg.sim import resolve_device
 
     rows, trace_rows = [], []
-    traces: dict[tuple[str, str], list[dict]] = {}
     try:
         device = resolve_device(args.device)
         for terrain in args.terrains:
@@ -112,7 +111,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 summary, trace = run_terrain(terrain, source, args.vx, args.trials, device)
                 row = {"source": name, "task": source.task.name, **summary}
                 rows.append(row)
-                traces[f"{name}: {source.task.name}", terrain] = trace
                 trace_rows += [{"source": name, "terrain": terrain, **r} for r in trace]
                 print_row(
                     row,
@@ -125,7 +123,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     write_csv(args.out / "rhythm.csv", rows)
     if trace_rows:  # empty only if every robot 0 fell on its first step
         write_csv(args.out / "rhythm_trace.csv", trace_rows)
-    plot(traces, args.terrains, args.out / "rhythm.png")
+    labels = {name: f"{name}: {source.task.name}" for name, source in sources.items()}
+    plot(trace_rows, labels, args.terrains, args.out / "rhythm.png")
     return rows
 
 
