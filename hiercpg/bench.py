@@ -155,6 +155,7 @@ def _physics_load(sim) -> dict:
     """What the engine's cost depends on, in the state the timed steps left."""
     return {
         "contacts": round(sim.contacts_per_world(), 3),
+        "broadphase_pairs": round(sim.broadphase_pairs_per_world(), 3),
         "solver_iterations": round(sim.solver_iterations_per_world(), 3),
     }
 
@@ -221,6 +222,8 @@ def _row(kind: str, env, policy_steps_per_s: float, **extra: object) -> dict:
         "num_envs": env.num_envs,
         "policy_steps_per_s": round(policy_steps_per_s),
         "physics_steps_per_s": round(policy_steps_per_s * env.cfg.decimation),
+        "nconmax": env.cfg.sim.nconmax,
+        "njmax": env.cfg.sim.njmax,
         **extra,
     }
 
@@ -246,6 +249,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
         "--contact_sensor_maxmatch",
         type=positive_int,
         help="contacts one contact sensor may match per world (SimulationCfg; default: the model's 64)",
+    )
+    parser.add_argument("--nconmax", type=positive_int, help="MuJoCo Warp contacts per world (default: the task's)")
+    parser.add_argument(
+        "--njmax", type=positive_int, help="MuJoCo Warp constraint rows per world (default: the task's)"
     )
     parser.add_argument(
         "--sensors_every_substep",
@@ -282,6 +289,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         sim_overrides["contact_sensor_maxmatch"] = args.contact_sensor_maxmatch
     if args.sensors_every_substep:
         sim_overrides["sensors_every_substep"] = True
+    for name in ("nconmax", "njmax"):  # the buffers size the engine's launches, the raw rows' too
+        if getattr(args, name):
+            sim_overrides[name] = getattr(args, name)
 
     with contextlib.redirect_stdout(sys.stderr):
         for row in _measured_rows(task, device, sizes, steps, variants, sim_overrides, args):

@@ -8,7 +8,8 @@ from hiercpg import bench
 
 
 def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
-    rows = bench.main(["--task", "a1_descending_climb", "--num_envs", "4", "--steps", "2", "--train_iterations", "1"])
+    flags = ["--num_envs", "4", "--steps", "2", "--train_iterations", "1", "--nconmax", "30", "--njmax", "100"]
+    rows = bench.main(["--task", "a1_descending_climb", *flags])
     kinds = [row["row"] for row in rows]
     assert kinds == ["raw_flat", "raw_terrain", "physics", "env", "physics_in_env", "train", "train", "train"]
     assert all(row["policy_steps_per_s"] > 0 for row in rows)
@@ -21,6 +22,9 @@ def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
     assert [row["ppo"] for row in trains] == [*ours, "PPO"]  # ours and rsl_rl's update
     assert all(row["collect_s"] > 0 and row["learn_s"] > 0 for row in trains)
     assert rows[1]["contacts"] > 0  # the robots stand on their courses' boxes, not in the pit
+    assert rows[1]["broadphase_pairs"] > 0  # the feet on the boxes: pairs the pool holds beside the contacts
+    # The buffer flags size every row's engine, the raw baselines' too (they set the engine's launch sizes).
+    assert {(row["nconmax"], row["njmax"]) for row in rows} == {(30, 100)}
     lines = capsys.readouterr().out.splitlines()
     # stdout holds the rows and nothing else (rsl_rl's model summaries and warp's messages go to stderr),
     # so `--json > rows.jsonl` is one JSON object per line.

@@ -352,3 +352,8 @@ class Simulation:
     def contacts_per_world(self) -> float:
         """Mean number of active contacts per world (synchronizes the device)."""
         return float(np.asarray(self.data.nacon.numpy()).sum()) / self.num_envs
+
+    def broadphase_pairs_per_world(self) -> float:
+        """Mean number of geom pairs the broadphase passed to the narrowphase per world (synchronizes the
+        device): with the contacts, what the shared pool of nconmax * num_envs must hold."""
+        return float(np.asarray(self.data.ncollision.numpy()).sum()) / self.num_envs
