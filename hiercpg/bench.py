@@ -157,6 +157,7 @@ def _physics_load(sim) -> dict:
         "contacts": round(sim.contacts_per_world(), 3),
         "broadphase_pairs": round(sim.broadphase_pairs_per_world(), 3),
         "solver_iterations": round(sim.solver_iterations_per_world(), 3),
+        "solver_iterations_most": sim.solver_iterations_most(),
     }
 
 

@@ -17,7 +17,7 @@ def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
     assert env["variant"] == "eager" and env["ratio_to_raw"] > 0
     # The physics inside the env's steps is timed apart from them: a share of the step, not all of it.
     assert env["ratio_to_physics_in_env"] == round(env["policy_steps_per_s"] / loaded["policy_steps_per_s"], 3)
-    assert env["solver_iterations"] >= 1.0
+    assert env["solver_iterations_most"] >= env["solver_iterations"] >= 1.0
     ours = ["hiercpg.rl.ppo:GraphedPPO", "hiercpg.rl.ppo:SyncFreePPO"]
     assert [row["ppo"] for row in trains] == [*ours, "PPO"]  # ours and rsl_rl's update
     assert all(row["collect_s"] > 0 and row["learn_s"] > 0 for row in trains)

@@ -6,6 +6,7 @@ from unittest import mock
 
 import mujoco
 import numpy as np
+import pytest
 import torch
 import warp as wp
 
@@ -207,3 +208,16 @@ def test_sensors_are_skipped_on_early_substeps_unless_a_sensor_keeps_a_history()
         with mock.patch.object(simulation.mjw, "step", spy):
             sim.step()
         assert flags_seen == expected
+
+
+def test_solver_iterations_most_is_what_the_slowest_world_took() -> None:
+    """Robots dropped onto the ground with flailing joints: the solver needs several iterations, and the
+    batch's count (what a GPU's solver loop runs for all worlds) is the largest world's, not the mean."""
+    sim = make_sim(4, SimulationCfg(use_graph=False), decimation=1)
+    sim.qpos[:, 2] = 0.3
+    sim.qvel[:, 6:] = torch.linspace(-20.0, 20.0, 4 * 12).reshape(4, 12)
+    for _ in range(10):
+        sim.step()
+    niter = sim.data.solver_niter.numpy()
+    assert sim.solver_iterations_most() == niter.max() >= 2
+    assert sim.solver_iterations_most() >= sim.solver_iterations_per_world() == pytest.approx(niter.mean())

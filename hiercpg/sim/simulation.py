@@ -349,6 +349,11 @@ class Simulation:
         the physics' cost depends on besides the contact count."""
         return float(np.asarray(self.data.solver_niter.numpy()).mean())
 
+    def solver_iterations_most(self) -> int:
+        """The most constraint-solver iterations any world took in the last substep (synchronizes the
+        device): on a GPU the solver loop runs that many for the whole batch."""
+        return int(np.asarray(self.data.solver_niter.numpy()).max())
+
     def contacts_per_world(self) -> float:
         """Mean number of active contacts per world (synchronizes the device)."""
         return float(np.asarray(self.data.nacon.numpy()).sum()) / self.num_envs
