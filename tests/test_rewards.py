@@ -141,3 +141,28 @@ def test_reward_table_weights_by_dt_clips_and_reports_episode_means() -> None:
     assert stats["Episode_Reward/velocity"].item() == pytest.approx(2 * 0.02 / 2.0)
     assert stats["Episode_Reward/power"].item() == pytest.approx(-2 * 0.01 / 2.0)
     assert table.episode_sums["power"][0] == 0.0 and table.episode_sums["power"][1] == pytest.approx(-0.2)
+
+
+def _reward_at_speeds(task_name: str, speeds: list[float]) -> torch.Tensor:
+    """The task's per-step reward (its terms and constants) for robots walking straight at these speeds."""
+    from hiercpg.registry import get_task
+
+    rewards = get_task(task_name).make_env_cfg().rewards
+    n = len(speeds)
+    table = rew.RewardTable(rewards.terms, rewards.params, only_positive=False, dt=0.01, num_envs=n, device="cpu")
+    v = torch.tensor(speeds)
+    state = make_state(
+        n,
+        base_lin_vel_b=torch.stack([v, torch.zeros(n), torch.zeros(n)], dim=1),
+        base_displacement_b=torch.stack([v * 0.01, torch.zeros(n), torch.zeros(n)], dim=1),
+    )
+    return table.compute(state)
+
+
+def test_the_robust_task_makes_overshooting_the_command_cost_like_undershooting() -> None:
+    # Commanded 1 m/s. The distance term is capped at the command, so only the tracking term punishes
+    # running fast; the robust task's tighter sigma makes that cost comparable to running slow.
+    for task_name, least_ratio, most_ratio in (("a1_spinal", 0.0, 0.5), ("a1_spinal_robust", 0.5, 1.0)):
+        slow, exact, fast = _reward_at_speeds(task_name, [0.9, 1.0, 1.1]).tolist()
+        ratio = (exact - fast) / (exact - slow)
+        assert least_ratio < ratio < most_ratio, (task_name, ratio)

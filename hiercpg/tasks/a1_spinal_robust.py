@@ -12,14 +12,24 @@ import dataclasses
 from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.envs.randomization import ROBUST
+from hiercpg.envs.rewards import RewardParams
 from hiercpg.rl.config import TrainCfg
 from hiercpg.tasks import a1_spinal
 
 ENV_CLASS = LeggedEnv
 
 
+ROBUST_TRACKING_SIGMA = 0.05
+"""Tighter than the paper's 0.25. The distance reward is capped at |v_cmd| dt, so running slow costs
+linearly and running fast costs only the tracking term, which at sigma 0.25 is nearly flat near the
+command: on randomised robots, whose speed under one action varies more, the best return then lies above
+the command (the first robust run ran 0.05-0.10 m/s fast on every model, the nominal one included)."""
+
+
 def env_cfg() -> EnvCfg:
-    return dataclasses.replace(a1_spinal.env_cfg(), randomization=ROBUST)
+    base = a1_spinal.env_cfg()
+    rewards = dataclasses.replace(base.rewards, params=RewardParams(tracking_sigma=ROBUST_TRACKING_SIGMA))
+    return dataclasses.replace(base, randomization=ROBUST, rewards=rewards)
 
 
 def train_cfg() -> TrainCfg:
