@@ -11,6 +11,7 @@ Printed per mode and speed: hiercpg.eval's row.
 
 from __future__ import annotations
 
+import functools
 import sys
 
 import torch
@@ -30,14 +31,15 @@ def main() -> None:
         for vx in (0.5, 1.0, 1.5, 2.0):
             env = task.env_class(eval_env_cfg(task.make_env_cfg(), num_envs, vx, duration), "cpu")
             actor = actor or task_policy(task, env, checkpoint, "cpu")
-            std = actor.state_dict()["distribution.std_param"]
-
-            def policy(obs, sample=mode == "sampled"):
-                with torch.inference_mode():
-                    mean = actor(obs)
-                return mean + std * torch.randn_like(mean) if sample else mean
-
+            policy = functools.partial(act_as, actor, mode == "sampled")
             print(mode, evaluate_speed(env, policy, duration, 2.0), flush=True)
+
+
+def act_as(actor, sample: bool, obs) -> torch.Tensor:
+    """The actor's mean action, or one drawn around it with the actor's std as PPO draws them."""
+    with torch.inference_mode():
+        mean = actor(obs)
+    return mean + actor.distribution.std_param * torch.randn_like(mean) if sample else mean
 
 
 if __name__ == "__main__":
