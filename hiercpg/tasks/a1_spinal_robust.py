@@ -23,7 +23,7 @@ ROBUST_TRACKING_SIGMA = 0.05
 """Tighter than the paper's 0.25. The distance reward is capped at |v_cmd| dt, so running slow costs
 linearly and running fast costs only the tracking term, which at sigma 0.25 is nearly flat near the
 command: on randomised robots, whose speed under one action varies more, the best return then lies above
-the command (the first robust run ran 0.05-0.10 m/s fast on every model, the nominal one included)."""
+the command (the first robust run ran 0.05-0.12 m/s fast on every model, the nominal one included)."""
 
 
 def env_cfg() -> EnvCfg:
