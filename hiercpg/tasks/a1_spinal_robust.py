@@ -12,7 +12,6 @@ import dataclasses
 from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.envs.randomization import ROBUST
-from hiercpg.envs.rewards import RewardParams
 from hiercpg.rl.config import TrainCfg
 from hiercpg.tasks import a1_spinal
 
@@ -28,7 +27,8 @@ the command (the first robust run ran 0.05-0.12 m/s fast on every model, the nom
 
 def env_cfg() -> EnvCfg:
     base = a1_spinal.env_cfg()
-    rewards = dataclasses.replace(base.rewards, params=RewardParams(tracking_sigma=ROBUST_TRACKING_SIGMA))
+    params = dataclasses.replace(base.rewards.params, tracking_sigma=ROBUST_TRACKING_SIGMA)
+    rewards = dataclasses.replace(base.rewards, params=params)
     return dataclasses.replace(base, randomization=ROBUST, rewards=rewards)
 
 

@@ -18,6 +18,7 @@ import torch
 
 from hiercpg.eval import eval_env_cfg, evaluate_speed, task_policy
 from hiercpg.registry import get_task
+from hiercpg.rl.policy import act
 
 
 def main() -> None:
@@ -38,7 +39,7 @@ def main() -> None:
 def act_as(actor, sample: bool, obs) -> torch.Tensor:
     """The actor's mean action, or one drawn around it with the actor's std as PPO draws them."""
     with torch.inference_mode():
-        mean = actor(obs)
+        mean = act(actor, obs)
     return mean + actor.distribution.std_param * torch.randn_like(mean) if sample else mean
 
 
