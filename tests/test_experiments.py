@@ -173,6 +173,21 @@ def test_delay_command_runs_every_condition_in_one_batch(random_policies: tuple[
     assert bad.returncode == 2 and "multiples of the 10 ms" in bad.stderr
 
 
+def test_delay_conditions_run_only_the_chosen_pairs(random_policies: tuple[Path, Path], tmp_path: Path) -> None:
+    result = run_experiment(
+        "delays", random_policies, tmp_path / "out", "--delays_ms", "30", "100", "--terrains", "flat",
+        "--trials", "1", "--conditions", "descending:imu",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-2000:]
+    rows = [json.loads(line) for line in result.stdout.splitlines() if line.startswith("{")]
+    assert [(r["policy"], r["group"], r["delay_ms"]) for r in rows] == [
+        ("none", "none", 0),
+        ("descending", "imu", 30),
+        ("descending", "imu", 100),
+    ]
+    assert (tmp_path / "out" / "delays.png").is_file()
+
+
 def test_delay_compare_runs_both_policies_through_the_same_grid(
     random_policies: tuple[Path, Path], tmp_path: Path
 ) -> None:

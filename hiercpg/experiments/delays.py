@@ -3,7 +3,7 @@ at a time (IMU, joint states, height map, all) in one policy's inputs at a time 
 
     python -m hiercpg.experiments.delays [--checkpoint <descending policy>] [--spinal_checkpoint FILE]
         [--delays_ms 10 30 50 90 170 250 330] [--trials 5] [--vx 0.9] [--device D] [--json] [--out DIR]
-        [--compare <second descending policy> [--compare_task TASK]]
+        [--conditions descending:imu ...] [--compare <second descending policy> [--compare_task TASK]]
 
 Every (policy, group, delay, trial) is one env of one batch per terrain, with its own ring buffer (the
 policies were trained without delay). The height map only reaches the descending policy. Writes
@@ -62,6 +62,7 @@ CONDITIONS = (
     ("descending", "vision"),
     ("descending", "all"),
 )
+"""(delayed policy, sensor group) pairs of the grid; `--conditions policy:group ...` runs a subset."""
 
 
 def course(terrain: str) -> np.ndarray:
@@ -78,14 +79,20 @@ def course(terrain: str) -> np.ndarray:
 
 
 def run_terrain(
-    terrain: str, source: PolicySource, vx: float, delays: list[int], trials: int, device: str
+    terrain: str,
+    source: PolicySource,
+    vx: float,
+    delays: list[int],
+    trials: int,
+    device: str,
+    conditions: tuple[tuple[str, str], ...] = CONDITIONS,
 ) -> tuple[list[dict], float]:
-    """All conditions x delays x trials on one terrain; returns rows and the mean gait period [s]."""
+    """conditions x delays x trials on one terrain; returns rows and the mean gait period [s]."""
     columns = course(terrain)
     cfg = course_env_cfg(columns, source.env_cfg)
     course_end = cfg.terrain.course_end
     # Row 0 of the grid: no delay (the reference and the gait period); then every condition and delay.
-    grid = [("none", "none", 0)] + [(p, g, d) for (p, g), d in itertools.product(CONDITIONS, delays)]
+    grid = [("none", "none", 0)] + [(p, g, d) for (p, g), d in itertools.product(conditions, delays)]
     num_envs = len(grid) * trials
     duration = course_end / vx * 1.5 + 3.0
     env = source_env(source, cfg, num_envs, vx, duration, device)
@@ -135,12 +142,16 @@ def plot(
 
     terrains = list(dict.fromkeys(r["terrain"] for r in rows))
     trials = rows[0]["trials"] if rows else None
+    run = {(r["policy"], r["group"]) for r in rows}
+    policies = [p for p in ("spinal", "descending") if any(q == p for q, _ in run)]
     low, cmap, label = (-1, "RdBu", "success difference") if difference else (0, "RdYlGn", "success share")
-    fig, axes = plt.subplots(len(terrains), 2, figsize=(11, 1.9 * len(terrains) + 1.2), squeeze=False)
+    fig, axes = plt.subplots(
+        len(terrains), len(policies), figsize=(5.5 * len(policies), 1.9 * len(terrains) + 1.2), squeeze=False
+    )
     image = None
     for i, terrain in enumerate(terrains):
-        for j, policy in enumerate(("spinal", "descending")):
-            groups = [g for p, g in CONDITIONS if p == policy]
+        for j, policy in enumerate(policies):
+            groups = [g for p, g in CONDITIONS if p == policy and (p, g) in run]
             cell = {(r["group"], r["delay_ms"]): r for r in rows if r["terrain"] == terrain and r["policy"] == policy}
             grid = np.array([[cell[(g, d)]["success"] for d in delays_ms] for g in groups])
             ax = axes[i, j]
@@ -170,8 +181,16 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--terrains", nargs="+", default=list(TERRAINS), choices=list(TERRAINS), help="terrains")
     parser.add_argument("--trials", type=positive_int, default=5, help="robots per cell")
     parser.add_argument("--vx", type=float, default=0.9, help="commanded speed [m/s]")
+    parser.add_argument(
+        "--conditions",
+        nargs="+",
+        default=[f"{p}:{g}" for p, g in CONDITIONS],
+        choices=[f"{p}:{g}" for p, g in CONDITIONS],
+        help="delayed policy:sensor group pairs to run",
+    )
     add_compare_args(parser, "run through the same grid; adds delays_difference.png (first - second)")
     args = parse_experiment_args(parser, argv, "delays")
+    conditions = tuple(c for c in CONDITIONS if f"{c[0]}:{c[1]}" in args.conditions)  # the grid's order
     sources = policy_sources(args)
     if any(d <= 0 or d % 10 for d in args.delays_ms):
         fail("--delays_ms must be positive multiples of the 10 ms policy step")
@@ -183,7 +202,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         steps = [d // 10 for d in args.delays_ms]
         for terrain in args.terrains:
             for name, source in sources.items():
-                terrain_rows, period = run_terrain(terrain, source, args.vx, steps, args.trials, device)
+                terrain_rows, period = run_terrain(terrain, source, args.vx, steps, args.trials, device, conditions)
                 terrain_rows = [{**row, "source": name} for row in terrain_rows]
                 rows += terrain_rows
                 for row in terrain_rows:
