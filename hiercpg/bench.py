@@ -256,6 +256,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
         "--njmax", type=positive_int, help="MuJoCo Warp constraint rows per world (default: the task's)"
     )
     parser.add_argument(
+        "--solver_iterations",
+        type=positive_int,
+        help="cap on the constraint solver's iterations per substep, every row's engine (default: the MJCF's 10)",
+    )
+    parser.add_argument(
         "--sensors_every_substep",
         action="store_true",
         help="the env evaluates MuJoCo's sensors at every substep, as raw_flat does (default: the last one only)",
@@ -290,7 +295,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         sim_overrides["contact_sensor_maxmatch"] = args.contact_sensor_maxmatch
     if args.sensors_every_substep:
         sim_overrides["sensors_every_substep"] = True
-    for name in ("nconmax", "njmax"):  # the buffers size the engine's launches, the raw rows' too
+    for name in ("nconmax", "njmax", "solver_iterations"):  # every row's engine, the raw rows' too
         if getattr(args, name):
             sim_overrides[name] = getattr(args, name)
 

@@ -221,3 +221,23 @@ def test_solver_iterations_most_is_what_the_slowest_world_took() -> None:
     niter = sim.data.solver_niter.numpy()
     assert sim.solver_iterations_most() == niter.max() >= 2
     assert sim.solver_iterations_most() >= sim.solver_iterations_per_world() == pytest.approx(niter.mean())
+
+
+def test_solver_iterations_caps_the_solver_loop_of_every_world() -> None:
+    """The A1 dropped on flat ground under random motor commands: the MJCF's cap of 10 lets the first steps
+    iterate 4-6 times; a cap of 2 stops every world at 2. Bad caps are refused."""
+
+    def most_iterations(cap: int | None) -> list[int]:
+        torch.manual_seed(0)
+        sim = make_sim(4, SimulationCfg(solver_iterations=cap, use_graph=False))
+        counts = []
+        for _ in range(5):
+            sim.ctrl[:] = torch.randn_like(sim.ctrl) * 30.0
+            sim.step()
+            counts.append(sim.solver_iterations_most())
+        return counts
+
+    assert max(most_iterations(None)) > 2
+    assert max(most_iterations(2)) == 2
+    with pytest.raises(ValueError, match="solver_iterations must be at least 1"):
+        SimulationCfg(solver_iterations=0)

@@ -130,6 +130,10 @@ class SimulationCfg:
     """Contacts one contact sensor may match per world (MuJoCo Warp sorts that many every substep for each
     sensor); None keeps the model's (64 unless the MJCF sets it). A match past it sets an overflow bit and
     the world is reset, as for the other buffers."""
+    solver_iterations: int | None = None
+    """Cap on the constraint solver's iterations per substep; None keeps the MJCF's (10). On a GPU the solver
+    loop runs until the batch's slowest world converges (5 iterations at 4096 walking robots, 1 standing),
+    so a lower cap bounds that loop for every world, at the cost of unconverged contacts in the slowest."""
     sensors_every_substep: bool = False
     """Evaluate MuJoCo's sensors at every substep. Off: only at the last substep of a step(), the one whose
     sensordata callers read (the same values: a sensor without a history buffer reads the current state;
@@ -148,6 +152,8 @@ class SimulationCfg:
     CUDA devices only) or "always" (warp's CPU device too; tests/test_compiled_step.py checks it there)."""
 
     def __post_init__(self) -> None:
+        if self.solver_iterations is not None and self.solver_iterations < 1:
+            raise ValueError(f"solver_iterations must be at least 1 (got {self.solver_iterations})")
         if self.contact_sensor_maxmatch is not None and self.contact_sensor_maxmatch < 1:
             raise ValueError(f"contact_sensor_maxmatch must be at least 1 (got {self.contact_sensor_maxmatch})")
         if self.compile_env_step not in COMPILE_CHOICES:
@@ -174,6 +180,8 @@ class Simulation:
             self.model.opt.warn_overflow = 0  # we poll data.overflow instead of printing from the device
             if cfg.contact_sensor_maxmatch is not None:
                 self.model.opt.contact_sensor_maxmatch = cfg.contact_sensor_maxmatch
+            if cfg.solver_iterations is not None:  # a launch argument of the solver's kernels: no recompile
+                self.model.opt.iterations = cfg.solver_iterations
             # make_data (not put_data): the default pose may overlap the terrain; callers set the state.
             self.data = mjw.make_data(mj_model, nworld=num_envs, nconmax=cfg.nconmax, njmax=cfg.njmax)
             self._reset_mask = wp.zeros(num_envs, dtype=bool)
