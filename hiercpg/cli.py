@@ -36,6 +36,11 @@ class ArgumentParser(argparse.ArgumentParser):
         fail(f"{self.prog}: {message}")
 
 
+def warn(message: str) -> None:
+    """One warning line on stderr, so that stdout keeps only what a command prints (its --json rows)."""
+    print(f"hiercpg: warning: {message}", file=sys.stderr, flush=True)
+
+
 def fail(message: str) -> NoReturn:
     """Print one line to stderr and exit with code 2."""
     print(f"error: {message}".replace("\n", " "), file=sys.stderr)

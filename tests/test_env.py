@@ -156,9 +156,9 @@ def test_buffer_overflow_resets_the_world_and_names_the_size_to_raise(cpu_device
         extras = env.step(torch.full((2, 8), -4.0))[3]
         overflowed |= extras["log"]["Sim/overflow_worlds_per_step"] > 0
     assert overflowed
-    assert "nconmax" not in capsys.readouterr().out  # the step itself does not wait to read the bits back
+    assert "nconmax" not in capsys.readouterr().err  # the step itself does not wait to read the bits back
     env.poll_overflow()  # what the runner does once per iteration (and the step once per second)
-    out = capsys.readouterr().out
-    assert "raise nconmax" in out and "nconmax=1" in out
+    out, err = capsys.readouterr()
+    assert "raise nconmax" in err and "nconmax=1" in err and out == ""  # stderr: --json stdout stays rows only
     env.poll_overflow()
-    assert capsys.readouterr().out == ""  # reported once: the poll clears what it reported
+    assert capsys.readouterr().err == ""  # reported once: the poll clears what it reported

@@ -126,7 +126,7 @@ def test_a_failed_compile_ahead_warns_and_the_step_compiles_lazily(capsys, monke
     sim.step()
     assert (sim.time > 0).all()
     assert "compiling the step's kernels ahead failed; they compile at first launch (an unknown launch)" in (
-        capsys.readouterr().out
+        capsys.readouterr().err
     )
 
 

@@ -16,6 +16,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from hiercpg.cli import warn
 from hiercpg.cpg import LEG_SIDES, inverse_kinematics
 from hiercpg.delays import ObservationDelays
 from hiercpg.envs.config import EnvCfg
@@ -260,7 +261,7 @@ class LeggedEnv(VecEnv):
         bits = int(self._overflow_seen.item())
         self._overflow_seen.zero_()
         if bits:
-            print(f"hiercpg: warning: {self.sim.describe_overflow(bits)}; the affected worlds were reset", flush=True)
+            warn(f"{self.sim.describe_overflow(bits)}; the affected worlds were reset")
 
     def _check_terminations(self) -> torch.Tensor:
         return self.cfg.terminations.fallen(self.state, self.terrain.heights(self.state.base_pos_w[:, :2]))

@@ -23,6 +23,8 @@ import numpy as np
 import torch
 import warp as wp
 
+from hiercpg.cli import warn
+
 OVERFLOW_HINTS = {
     1: "constraint rows (raise njmax)",
     4: "broadphase pairs (raise nconmax)",
@@ -260,10 +262,7 @@ class Simulation:
                 try:
                     compile_ahead(launches, self.device)
                 except Exception as error:  # an engine path the dry run does not know: warp's lazy compile
-                    print(
-                        "hiercpg: warning: compiling the step's kernels ahead failed; "
-                        f"they compile at first launch ({error})"
-                    )
+                    warn(f"compiling the step's kernels ahead failed; they compile at first launch ({error})")
             launches()
             if not self._can_capture():
                 return None

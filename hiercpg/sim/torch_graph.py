@@ -19,6 +19,8 @@ from typing import Any
 
 import torch
 
+from hiercpg.cli import warn
+
 
 class TorchGraph:
     """`fn()` run eagerly once, then captured into a CUDA graph and replayed (eager throughout on a CPU)."""
@@ -55,7 +57,7 @@ class TorchGraph:
             with torch.cuda.graph(graph, stream=torch.cuda.current_stream()):
                 outputs = self.fn()
         except RuntimeError as error:  # e.g. an op that syncs with the host: stay eager, still correct
-            print(f"hiercpg: warning: CUDA graph capture of {self.name} failed, running it eagerly ({error})")
+            warn(f"CUDA graph capture of {self.name} failed, running it eagerly ({error})")
             self.enabled = False
             return self.fn()  # the failed capture executed nothing, so do the work now
         finally:
@@ -73,6 +75,6 @@ class TorchGraph:
             return self.fn()
         except torch._dynamo.exc.BackendCompilerFailed as error:
             reason = str(error).strip().splitlines()[0][:200]
-            print(f"hiercpg: warning: torch.compile of {self.name} failed, running it uncompiled ({reason})")
+            warn(f"torch.compile of {self.name} failed, running it uncompiled ({reason})")
             self.fn = self._eager
             return self.fn()
