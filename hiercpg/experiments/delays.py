@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -146,7 +147,7 @@ def plot(
     policies = [p for p in ("spinal", "descending") if any(q == p for q, _ in run)]
     low, cmap, label = (-1, "RdBu", "success difference") if difference else (0, "RdYlGn", "success share")
     fig, axes = plt.subplots(
-        len(terrains), len(policies), figsize=(5.5 * len(policies), 1.9 * len(terrains) + 1.2), squeeze=False
+        len(terrains), len(policies), figsize=(max(5.5 * len(policies), 8.0), 1.9 * len(terrains) + 1.2), squeeze=False
     )
     image = None
     for i, terrain in enumerate(terrains):
@@ -166,7 +167,8 @@ def plot(
             ax.set_title(f"{terrain}: {policy} policy delayed", fontsize=8)
     fig.supxlabel("delay [ms] / share of the gait cycle", fontsize=8)
     of = f" of {trials} trials" if trials else ""
-    fig.suptitle(title or f"success share{of} per cell (1.0 = every robot crossed the terrain)", fontsize=9)
+    title = title or f"success share{of} per cell (1.0 = every robot crossed the terrain)"
+    fig.suptitle(textwrap.fill(title, 100), fontsize=9)  # two policy paths make a long title
     fig.tight_layout()
     if image is not None:
         fig.colorbar(image, ax=axes, shrink=0.6, label=label)
