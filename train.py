@@ -21,6 +21,7 @@ from hiercpg.rl.checkpoints import (  # noqa: E402
     check_contract,
     checkpoint_from_flags,
     critic_state,
+    curriculum_state,
     load_safe,
 )
 
@@ -58,6 +59,10 @@ def main(argv: list[str] | None = None) -> Path | None:
     parser.add_argument(
         "--critic_checkpoint",
         help="start the critic from this model_<N>.pt of another run (e.g. a1_joint from its phase-2 run)",
+    )
+    parser.add_argument(
+        "--curriculum_checkpoint",
+        help="start a new run's terrain curriculum from the levels in this model_<N>.pt or export --critic_out file",
     )
     parser.add_argument(
         "--compile_env_step",
@@ -137,6 +142,9 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if resume_path is not None:  # validate before anything is written
         check_compatible(load_safe(resume_path), resume_path, task.name, env.num_obs, env.num_actions)
     critic = critic_state(args.critic_checkpoint) if args.critic_checkpoint else None  # checked before writing
+    curriculum = curriculum_state(args.curriculum_checkpoint) if args.curriculum_checkpoint else None
+    if curriculum is not None and not env.training_state():
+        raise UsageError(f"task '{task.name}' has no terrain curriculum for --curriculum_checkpoint")
     actor = None
     if args.actor_checkpoint:  # checked before writing
         actor = load_safe(args.actor_checkpoint, map_location=device)
@@ -176,6 +184,10 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if actor is not None:
         runner.load_actor(actor["actor_state_dict"], args.actor_checkpoint)
         print(f"hiercpg: actor started from {args.actor_checkpoint}", flush=True)
+    if curriculum is not None:
+        env.load_training_state(curriculum)
+        levels = env.training_state()["terrain_levels"].float().mean().item()
+        print(f"hiercpg: curriculum levels from {args.curriculum_checkpoint} (mean row {levels:.2f})", flush=True)
     if warmup:
         runner.hold_actor(warmup)
         print(f"hiercpg: only the critic learns in the first {warmup} iterations", flush=True)
@@ -230,6 +242,8 @@ def _critic_warmup_from_flags(args: argparse.Namespace) -> int:
         raise UsageError("--critic_checkpoint starts a new run; a resumed run brings its own critic")
     if args.actor_checkpoint and args.resume:
         raise UsageError("--actor_checkpoint starts a new run; a resumed run brings its own actor")
+    if args.curriculum_checkpoint and args.resume:
+        raise UsageError("--curriculum_checkpoint starts a new run; a resumed run brings its own curriculum")
     if args.critic_warmup is not None and args.critic_warmup < 0:
         raise UsageError(f"--critic_warmup must be 0 or more (got {args.critic_warmup})")
     if args.critic_warmup is not None:

@@ -11,8 +11,9 @@ logs/<task>/exported/<date>_<time>/):
   weights.pt       the actors' plain tensors (what hiercpg.sim2sim loads: no code runs on load)
   metadata.json    observation layout and scales, action ranges, joint order, PD gains, dt, substeps
 --actor_out FILE also writes the small actor-only file that play, eval and phase 2 take; --critic_out FILE
-the critic of a training checkpoint, so that a later run can go on from both files (train.py
---actor_checkpoint ... --critic_checkpoint ...) once the run folder is gone.
+the critic of a training checkpoint (and its curriculum's levels, on curriculum tasks), so that a later run
+can go on from both files (train.py --actor_checkpoint ... --critic_checkpoint ... --curriculum_checkpoint
+<critic file>) once the run folder is gone.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import torch
 
 from hiercpg.cli import ArgumentParser, UsageError, fail
 from hiercpg.controller import ControllerSpec, CpgController, ObservationEntry, write_metadata
-from hiercpg.rl.checkpoints import CheckpointError, critic_state, save_atomic
+from hiercpg.rl.checkpoints import CheckpointError, critic_state, load_tensors, save_atomic
 
 
 def main(argv: list[str] | None = None) -> Path:
@@ -103,7 +104,11 @@ def export(
         save_actor(actor, actor_out, task.name, env.num_obs, env.num_actions, env.policy_contract())
     if critic_out is not None:
         critic_out.parent.mkdir(parents=True, exist_ok=True)
-        save_atomic({"critic_state_dict": critic, "infos": {"task": task.name, "source": str(checkpoint)}}, critic_out)
+        saved = {"critic_state_dict": critic, "infos": {"task": task.name, "source": str(checkpoint)}}
+        env_state = load_tensors(checkpoint, "cpu").get("env_state")
+        if env_state:  # the curriculum's levels, for train.py --curriculum_checkpoint
+            saved["env_state"] = env_state
+        save_atomic(saved, critic_out)
     print(f"export: {checkpoint} -> {out_dir} (controller.pt, controller.onnx, weights.pt, metadata.json)")
     return out_dir
 

@@ -113,6 +113,33 @@ def test_a_run_goes_on_from_its_exported_actor_and_critic(
         assert trained[net]["obs_normalizer.count"] == count
 
 
+def test_curriculum_checkpoint_starts_the_terrain_levels_where_the_exported_run_left_them(tmp_path: Path) -> None:
+    """A fresh run draws levels 0..max_init_level (4); one that goes on from a critic file of a run whose robots
+    had reached row 7 starts there (and a flat task refuses the flag)."""
+    from hiercpg.export import export
+
+    small = ("--task", "a1_descending_climb", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu")
+    first = run_train(*small, "--log_root", str(tmp_path / "first"))
+    assert first.returncode == 0, first.stderr[-2000:]
+    (source,) = (tmp_path / "first" / "a1_descending_climb").glob("*/model_0.pt")
+    data = torch.load(source, weights_only=True)
+    assert data["env_state"]["terrain_levels"].max() <= 5  # drawn in 0..4, one iteration moves a level by 1
+    data["env_state"]["terrain_levels"].fill_(7)  # as if the run had climbed on
+    torch.save(data, source)
+    critic_file = tmp_path / "critic.pt"
+    export("a1_descending_climb", source, tmp_path / "exported", critic_out=critic_file)
+    result = run_train(
+        *small, "--log_root", str(tmp_path / "next"),
+        *("--critic_checkpoint", str(critic_file), "--curriculum_checkpoint", str(critic_file)),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert f"curriculum levels from {critic_file} (mean row 7.00)" in result.stdout
+    (model,) = (tmp_path / "next" / "a1_descending_climb").glob("*/model_0.pt")
+    assert torch.load(model, weights_only=True)["env_state"]["terrain_levels"].min() >= 6
+    flat = run_train("--curriculum_checkpoint", str(critic_file), "--device", "cpu", "--log_root", str(tmp_path))
+    assert flat.returncode == 2 and "task 'a1_spinal' has no terrain curriculum" in flat.stderr
+
+
 def test_critic_checkpoint_without_a_critic_is_one_line(tmp_path: Path) -> None:
     actor_only = ROOT_DIR / "resources" / "policies" / "a1_spinal.pt"
     result = run_train("--critic_checkpoint", str(actor_only), "--device", "cpu", "--log_root", str(tmp_path))
@@ -161,6 +188,11 @@ def test_actor_checkpoint_starts_the_actor_and_holds_it_while_the_critic_warms_u
         (["--randomize_delay_ms", "25"], "positive multiple of 10 ms (got 25)"),
         (["--resume", "--critic_checkpoint", "x.pt"], "a resumed run brings its own critic"),
         (["--resume", "--actor_checkpoint", "x.pt"], "a resumed run brings its own actor"),
+        (["--resume", "--curriculum_checkpoint", "x.pt"], "a resumed run brings its own curriculum"),
+        (
+            ["--task", "a1_descending_climb", "--curriculum_checkpoint", "resources/policies/a1_descending_climb.pt"],
+            "holds no curriculum levels",
+        ),
         (["--critic_warmup", "-1"], "--critic_warmup must be 0 or more (got -1)"),
         (["--actor_checkpoint", "resources/policies/a1_descending.pt"], "is for task 'a1_descending'"),
         (["--randomize_delay_policy", "legs"], "invalid choice: 'legs'"),

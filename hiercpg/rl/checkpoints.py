@@ -104,6 +104,18 @@ def critic_state(path: str | Path, map_location: str = "cpu") -> dict[str, torch
     return state
 
 
+def curriculum_state(path: str | Path, map_location: str = "cpu") -> dict[str, torch.Tensor]:
+    """The terrain curriculum's levels saved in a training checkpoint or a critic file of hiercpg.export."""
+    data = load_tensors(path, map_location)
+    state = data.get("env_state") if isinstance(data, dict) else None
+    if not state:
+        raise CheckpointError(
+            f"'{path}' holds no curriculum levels; give a model_<N>.pt or an export --critic_out file of a "
+            "curriculum task"
+        )
+    return state
+
+
 def checkpoint_from_flags(log_root: Path, load_run: str | None, checkpoint: str | None) -> Path:
     """legged_gym's --load_run/--checkpoint: a checkpoint path as is, else a model number in a run folder."""
     if checkpoint and not checkpoint.lstrip("-").isdigit():
