@@ -92,28 +92,24 @@ def check_contract(data: dict, path: str | Path, contract: dict | None) -> None:
         )
 
 
+def _saved_part(path: str | Path, key: str, missing: str, map_location: str) -> dict[str, torch.Tensor]:
+    """One non-empty dict of a checkpoint file (the critic, the curriculum levels), or a CheckpointError."""
+    data = load_tensors(path, map_location)
+    state = data.get(key) if isinstance(data, dict) else None
+    if not state:
+        raise CheckpointError(f"'{path}' holds no {missing}; give a model_<N>.pt or an export --critic_out file")
+    return state
+
+
 def critic_state(path: str | Path, map_location: str = "cpu") -> dict[str, torch.Tensor]:
     """The critic's state dict in a training checkpoint or a critic file of hiercpg.export (actor files hold
     none)."""
-    data = load_tensors(path, map_location)
-    state = data.get("critic_state_dict") if isinstance(data, dict) else None
-    if state is None:
-        raise CheckpointError(
-            f"'{path}' holds no critic (an exported actor file?); give a model_<N>.pt or an export --critic_out file"
-        )
-    return state
+    return _saved_part(path, "critic_state_dict", "critic (an exported actor file?)", map_location)
 
 
 def curriculum_state(path: str | Path, map_location: str = "cpu") -> dict[str, torch.Tensor]:
     """The terrain curriculum's levels saved in a training checkpoint or a critic file of hiercpg.export."""
-    data = load_tensors(path, map_location)
-    state = data.get("env_state") if isinstance(data, dict) else None
-    if not state:
-        raise CheckpointError(
-            f"'{path}' holds no curriculum levels; give a model_<N>.pt or an export --critic_out file of a "
-            "curriculum task"
-        )
-    return state
+    return _saved_part(path, "env_state", "curriculum levels (not a curriculum task's file?)", map_location)
 
 
 def checkpoint_from_flags(log_root: Path, load_run: str | None, checkpoint: str | None) -> Path:
