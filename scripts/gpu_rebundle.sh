@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Re-pack the GPU bundle that ../shared/tools/gpu-bundle wrote into .gpu/ so that each of its two parts fits
-# beside the tracked tree in one device call (64 MiB in all): the tree is 22.6 MiB since session 21's
-# policies, and the tool's 44 MiB parts no longer fit. Drops what no GPU job imports (mujoco's docs, glfw:
-# the GPU machine renders nothing) and recompresses with xz -9e (~4.5 min on 2 cores): 81.7 MiB, two halves.
+# Re-pack the GPU bundle that ../shared/tools/gpu-bundle wrote into .gpu/ so that each part fits beside the
+# tracked tree in one device call (64 MiB in all): the tree is 22.6 MiB since session 21's policies, and the
+# tool's 44 MiB parts no longer fit. Drops what no GPU job imports (mujoco's docs, glfw: the GPU machine
+# renders nothing), recompresses with xz -9e (~4.5 min on 2 cores; 81.7 MiB), and splits into as few equal
+# parts as fit (two at a 22.6 MiB tree; three once the tree passes ~23 MiB). stage.sh learns the count.
 #
 #   ../shared/tools/gpu-bundle && bash scripts/gpu_rebundle.sh
 set -euo pipefail
@@ -11,9 +12,12 @@ trap 'rm -rf "$tmp"' EXIT
 cat .gpu/part-* | xz -d | tar -C "$tmp" -xf -
 rm -rf "$tmp/site/mujoco/doc" "$tmp/site/glfw"
 tar -C "$tmp" -cf - site | xz -T2 -9e > "$tmp/site.tar.xz"
-rm -f .gpu/part-*
-split -n 2 -a 2 "$tmp/site.tar.xz" .gpu/part-
-sed -i 's/-lt [0-9]* /-lt 2 /; s/of [0-9]* parts/of 2 parts/' .gpu/stage.sh
 tree=$(git ls-files -z | xargs -0 stat -c %s | awk '{s+=$1} END {print s}')
-part=$(stat -c %s .gpu/part-aa)
-echo "tracked tree $tree B + part $part B = $((tree + part)) B of $((64 * 1048576)) B"
+room=$((64 * 1048576 - tree - 65536))  # 64 KiB for stage.sh and files not yet committed
+size=$(stat -c %s "$tmp/site.tar.xz")
+[ "$room" -gt 0 ] || { echo "gpu_rebundle: the tracked tree ($tree B) leaves no room in a call" >&2; exit 1; }
+parts=$(( (size + room - 1) / room ))
+rm -f .gpu/part-*
+split -n "$parts" -a 2 "$tmp/site.tar.xz" .gpu/part-
+sed -i "s/-lt [0-9]* /-lt $parts /; s/of [0-9]* parts/of $parts parts/" .gpu/stage.sh
+echo "gpu_rebundle: $parts parts of $(stat -c %s .gpu/part-aa) B beside a tracked tree of $tree B (64 MiB a call)"
