@@ -98,7 +98,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     from hiercpg.registry import get_task
     from hiercpg.rl.distributed import configure_nccl, rank_setup
     from hiercpg.rl.ppo import check_ppo_class
-    from hiercpg.rl.runner import Runner, dump_config, new_run_dir
+    from hiercpg.rl.runner import Runner, dump_config, new_run_dir, run_name_of
     from hiercpg.sim import resolve_device
 
     task = get_task(args.task)
@@ -150,7 +150,9 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         actor = load_safe(args.actor_checkpoint, map_location=device)
         check_compatible(actor, args.actor_checkpoint, task.name, env.num_obs, env.num_actions)
         check_contract(actor, args.actor_checkpoint, env.policy_contract())
-    run_dir = new_run_dir(log_root, args.run_name) if rank.is_main else None  # only rank 0 writes
+    # A resumed run keeps the name of the run it goes on from, so scripts that look for it by name find it.
+    run_name = args.run_name or (run_name_of(resume_path.parent) if resume_path is not None else "")
+    run_dir = new_run_dir(log_root, run_name) if rank.is_main else None  # only rank 0 writes
     if run_dir is not None:
         start = {
             "resume": str(resume_path) if resume_path else None,

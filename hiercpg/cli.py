@@ -76,7 +76,7 @@ def add_legged_gym_args(parser: argparse.ArgumentParser, training: bool = True) 
         help="accepted for legged_gym compatibility; hiercpg never opens a window unless play.py --viewer",
     )
     if training:
-        parser.add_argument("--run_name", default="", help="suffix of the run folder")
+        parser.add_argument("--run_name", default="", help="suffix of the run folder (a resumed run keeps its own)")
         parser.add_argument("--experiment_name", help="folder under logs/ (default: the task's)")
 
 

@@ -85,6 +85,14 @@ def test_resume_skips_newer_runs_without_checkpoints(tmp_path: Path, capsys: pyt
         find_checkpoint(tmp_path, "2026-03-01_00-00-00", None)
 
 
+def test_a_run_folders_name_comes_back_for_a_resumed_run(tmp_path: Path) -> None:
+    from hiercpg.rl.runner import new_run_dir, run_name_of
+
+    assert run_name_of(new_run_dir(tmp_path, "delay_2")) == "delay_2"
+    assert run_name_of(new_run_dir(tmp_path)) == ""
+    assert run_name_of(tmp_path / "my_run") == ""  # not a folder new_run_dir made
+
+
 def test_a_truncated_checkpoint_is_one_short_line(tmp_path: Path) -> None:
     path = tmp_path / "model_1.pt"
     torch.save({"actor_state_dict": {"w": torch.zeros(1000, 100)}}, path)

@@ -36,6 +36,8 @@ def first_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, subproces
         str(root),
         "--seed",
         "3",
+        "--run_name",
+        "first",
     )
     return root, result
 
@@ -65,6 +67,7 @@ def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.
     assert "at iteration 2" in result.stdout and "Learning iteration 2/3" in result.stdout
     runs = sorted((root / "a1_spinal").iterdir())
     assert len(runs) == 2  # a new run folder; the first run is untouched
+    assert all(run.name.endswith("_first") for run in runs)  # the resumed run keeps the first one's name
     assert (runs[-1] / "model_2.pt").exists() and not (runs[0] / "model_2.pt").exists()
 
 

@@ -6,6 +6,7 @@ import dataclasses
 import datetime
 import enum
 import json
+import re
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -172,6 +173,15 @@ def new_run_dir(log_root: Path, run_name: str = "") -> Path:
         except FileExistsError:
             continue
     raise RuntimeError(f"could not create a fresh run folder under {log_root}")
+
+
+_RUN_STAMP = re.compile(r"^\d{4}-\d{2}-\d{2}_\d{2}-\d{2}-\d{2}(?:_(?P<name>.+))?$")
+
+
+def run_name_of(run_dir: Path) -> str:
+    """The --run_name part of a folder new_run_dir made ('' for a folder it did not make)."""
+    match = _RUN_STAMP.match(run_dir.name)
+    return (match.group("name") or "") if match else ""
 
 
 def output_dir(checkpoint: Path, task: str, what: str) -> Path:
