@@ -301,7 +301,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
     with contextlib.redirect_stdout(sys.stderr):
         for row in _measured_rows(task, device, sizes, steps, variants, sim_overrides, args):
-            rows.append({"task": task.name, "device": card, **sim_overrides, **row})
+            # The cap under its own name: "solver_iterations" is the measured mean of the rows that read it.
+            flags = {("solver_iterations_cap" if k == "solver_iterations" else k): v for k, v in sim_overrides.items()}
+            rows.append({"task": task.name, "device": card, **flags, **row})
             _emit(rows[-1], args.json, row_out)
     return rows
 

@@ -9,6 +9,7 @@ from hiercpg import bench
 
 def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
     flags = ["--num_envs", "4", "--steps", "2", "--train_iterations", "1", "--nconmax", "30", "--njmax", "100"]
+    flags += ["--solver_iterations", "2"]
     rows = bench.main(["--task", "a1_descending_climb", *flags])
     kinds = [row["row"] for row in rows]
     assert kinds == ["raw_flat", "raw_terrain", "physics", "env", "physics_in_env", "train", "train", "train"]
@@ -17,7 +18,6 @@ def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
     assert env["variant"] == "eager" and env["ratio_to_raw"] > 0
     # The physics inside the env's steps is timed apart from them: a share of the step, not all of it.
     assert env["ratio_to_physics_in_env"] == round(env["policy_steps_per_s"] / loaded["policy_steps_per_s"], 3)
-    assert env["solver_iterations_most"] >= env["solver_iterations"] >= 1.0
     ours = ["hiercpg.rl.ppo:GraphedPPO", "hiercpg.rl.ppo:SyncFreePPO"]
     assert [row["ppo"] for row in trains] == [*ours, "PPO"]  # ours and rsl_rl's update
     assert all(row["collect_s"] > 0 and row["learn_s"] > 0 for row in trains)
@@ -25,6 +25,9 @@ def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
     assert rows[1]["broadphase_pairs"] > 0  # the feet on the boxes: pairs the pool holds beside the contacts
     # The buffer flags size every row's engine, the raw baselines' too (they set the engine's launch sizes).
     assert {(row["nconmax"], row["njmax"]) for row in rows} == {(30, 100)}
+    # The cap is written under its own name; "solver_iterations" stays the measured mean, within the cap.
+    assert {row["solver_iterations_cap"] for row in rows} == {2}
+    assert 1.0 <= env["solver_iterations"] <= env["solver_iterations_most"] <= 2
     lines = capsys.readouterr().out.splitlines()
     # stdout holds the rows and nothing else (rsl_rl's model summaries and warp's messages go to stderr),
     # so `--json > rows.jsonl` is one JSON object per line.

@@ -22,9 +22,10 @@ class PpoCfg:
     schedule: str = "adaptive"
     max_grad_norm: float = 1.0
     use_clipped_value_loss: bool = True
-    class_name: str = "hiercpg.rl.ppo:SyncFreePPO"
-    """rsl_rl's PPO with an update that reads the GPU once, not ~5 times per minibatch (same arithmetic;
-    hiercpg/rl/ppo.py); "PPO" for rsl_rl's own."""
+    class_name: str = "hiercpg.rl.ppo:GraphedPPO"
+    """rsl_rl's PPO with an update that reads the GPU once, not ~5 times per minibatch, and replays each
+    minibatch's step as one CUDA graph (same arithmetic; hiercpg/rl/ppo.py; 1.3-1.4x end to end at 4096
+    envs, docs/results.md); "hiercpg.rl.ppo:SyncFreePPO" without the graph, "PPO" for rsl_rl's own."""
 
 
 @dataclass(frozen=True)
