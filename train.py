@@ -75,9 +75,14 @@ def main(argv: list[str] | None = None) -> Path | None:
         help="replay the env's torch blocks as CUDA graphs (SimulationCfg.capture_env_step; default: the task's)",
     )
     parser.add_argument(
+        "--solver_iterations",
+        type=positive_int,
+        help="cap on the constraint solver's iterations per substep (SimulationCfg; default: the MJCF's 10)",
+    )
+    parser.add_argument(
         "--ppo",
         metavar="CLASS",
-        help="the PPO class, e.g. PPO (rsl_rl's own) or hiercpg.rl.ppo:GraphedPPO (default: the task's)",
+        help="the PPO class, e.g. PPO (rsl_rl's own) or hiercpg.rl.ppo:SyncFreePPO (default: the task's)",
     )
     parser.add_argument("--distributed", action="store_true", help="multi-GPU under torchrun (one rank per GPU)")
     parser.add_argument("--video", action="store_true", help="record clips of 4 robots into <run>/videos/")
@@ -217,7 +222,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
 
 
 def _env_cfg_from_flags(args: argparse.Namespace, env_cfg: EnvCfg, task_name: str) -> EnvCfg:
-    """The task's env config with what the flags change (spinal actor, env-step variant, sensor delays)."""
+    """The task's env config with what the flags change (spinal actor, env step, solver cap, sensor delays)."""
     from hiercpg.delays import randomised_delay
     from hiercpg.envs.descending_env import DescendingEnvCfg
 
@@ -230,6 +235,8 @@ def _env_cfg_from_flags(args: argparse.Namespace, env_cfg: EnvCfg, task_name: st
         sim = dataclasses.replace(sim, compile_env_step=args.compile_env_step)
     if args.capture_env_step is not None:
         sim = dataclasses.replace(sim, capture_env_step=args.capture_env_step == "on")
+    if args.solver_iterations is not None:
+        sim = dataclasses.replace(sim, solver_iterations=args.solver_iterations)
     env_cfg = dataclasses.replace(env_cfg, sim=sim)
     if args.randomize_delay_ms is not None:
         policy_dt = env_cfg.physics_dt * env_cfg.decimation

@@ -79,10 +79,12 @@ def test_critic_checkpoint_starts_the_value_function_from_another_run(
     source = first / "model_1.pt"
     result = run_train(
         *("--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--log_root", str(tmp_path)),
-        *("--critic_checkpoint", str(source)),
+        *("--critic_checkpoint", str(source), "--solver_iterations", "2"),
     )
     assert result.returncode == 0, result.stderr[-2000:]
     assert f"critic started from {source}" in result.stdout
+    (run,) = (tmp_path / "a1_spinal").iterdir()
+    assert json.loads((run / "config.json").read_text())["env"]["sim"]["solver_iterations"] == 2
 
     def count(path: Path) -> float:
         return float(torch.load(path, weights_only=True)["critic_state_dict"]["obs_normalizer.count"])
