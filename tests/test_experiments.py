@@ -14,7 +14,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from hiercpg import ROOT_DIR
+from hiercpg import ROOT_DIR, committed_policy
 from hiercpg.experiments.common import PolicySource, descending_policy, outcome
 from hiercpg.experiments.rough_course import DEFAULT_COURSE, load_course
 from hiercpg.rl.checkpoints import CheckpointError
@@ -200,6 +200,22 @@ def test_delay_compare_runs_both_policies_through_the_same_grid(
     rows = [json.loads(line) for line in result.stdout.splitlines() if line.startswith("{")]
     assert [r["source"] for r in rows].count("compare") == 8 == [r["source"] for r in rows].count("policy")
     assert {p.name for p in out.iterdir()} >= {"delays.png", "delays_compare.png", "delays_difference.png"}
+
+
+def test_delay_compare_gives_a_hierarchy_the_same_draws_as_the_first(tmp_path: Path) -> None:
+    """Each (terrain, policy) run starts from the same seed, so the second policy's figures do not depend on
+    how many random numbers the first one drew (the same hierarchy twice: the same rows)."""
+    committed = str(committed_policy("a1_descending_climb"))  # a walking policy: draws change its outcome
+    result = run_module(
+        "hiercpg.experiments.delays", "--task", "a1_descending_climb", "--device", "cpu", "--json",
+        "--delays_ms", "30", "--terrains", "uneven", "--trials", "2", "--conditions", "descending:imu",
+        "--compare", committed, "--out", str(tmp_path / "out"),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-2000:]
+    rows = [json.loads(line) for line in result.stdout.splitlines() if line.startswith("{")]
+    first, second = ([{k: v for k, v in r.items() if k != "source"} for r in rows if r["source"] == s] for s in
+                     ("policy", "compare"))  # fmt: skip
+    assert len(first) == 2 and first == second
 
 
 def test_rhythm_command_reports_the_cpg_frequency_per_terrain_for_both_policies(

@@ -108,6 +108,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         device = resolve_device(args.device)
         for terrain in args.terrains:
             for name, source in sources.items():
+                torch.manual_seed(args.seed)  # every policy and terrain from the same draws, whatever ran before
                 summary, trace = run_terrain(terrain, source, args.vx, args.trials, device)
                 row = {"source": name, "task": source.task.name, **summary}
                 rows.append(row)
