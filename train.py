@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING  # noqa: E402
 
 from hiercpg import LOGS_DIR  # noqa: E402
 from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail, positive_int  # noqa: E402
+from hiercpg.delays import SENSOR_GROUPS, TRAINING_DELAY_GROUPS  # noqa: E402
 from hiercpg.rl.checkpoints import (  # noqa: E402
     CheckpointError,
     check_compatible,
@@ -46,6 +47,13 @@ def main(argv: list[str] | None = None) -> Path | None:
         choices=("both", "spinal", "descending"),
         default="both",
         help="whose inputs --randomize_delay_ms delays (descending: phase 2's frozen spinal policy sees no delay)",
+    )
+    parser.add_argument(
+        "--randomize_delay_groups",
+        nargs="+",
+        choices=SENSOR_GROUPS,
+        default=list(TRAINING_DELAY_GROUPS),
+        help="which sensors --randomize_delay_ms delays (default: imu joints vision)",
     )
     parser.add_argument(
         "--actor_checkpoint",
@@ -240,7 +248,9 @@ def _env_cfg_from_flags(args: argparse.Namespace, env_cfg: EnvCfg, task_name: st
     env_cfg = dataclasses.replace(env_cfg, sim=sim)
     if args.randomize_delay_ms is not None:
         policy_dt = env_cfg.physics_dt * env_cfg.decimation
-        delay = randomised_delay(args.randomize_delay_ms, policy_dt, policy=args.randomize_delay_policy)
+        delay = randomised_delay(
+            args.randomize_delay_ms, policy_dt, args.randomize_delay_policy, tuple(args.randomize_delay_groups)
+        )
         env_cfg = dataclasses.replace(env_cfg, delay=delay)
     return env_cfg
 

@@ -39,14 +39,22 @@ class DelayCfg:
 SENSOR_GROUPS = ("imu", "joints", "vision", "contacts")
 
 
-def randomised_delay(max_ms: int, policy_dt: float, policy: str = "both") -> DelayCfg:
-    """Delay randomisation for training: the IMU, joint states and height map of `policy`'s inputs (both
-    policies' by default), delayed by a fresh draw from 0..max_ms in every episode (max_ms a multiple of the
-    policy step)."""
+TRAINING_DELAY_GROUPS = ("imu", "joints", "vision")
+
+
+def randomised_delay(
+    max_ms: int, policy_dt: float, policy: str = "both", groups: tuple[str, ...] = TRAINING_DELAY_GROUPS
+) -> DelayCfg:
+    """Delay randomisation for training: the sensor groups of `policy`'s inputs (IMU, joint states and
+    height map of both policies by default), delayed by a fresh draw from 0..max_ms in every episode (max_ms
+    a multiple of the policy step)."""
     step_ms = round(policy_dt * 1000)
     if max_ms <= 0 or max_ms % step_ms:
         raise ValueError(f"the delay randomisation maximum must be a positive multiple of {step_ms} ms (got {max_ms})")
-    return DelayCfg(max_steps=max_ms // step_ms, groups=("imu", "joints", "vision"), policy=policy)
+    unknown = sorted(set(groups) - set(SENSOR_GROUPS))
+    if unknown or not groups:
+        raise ValueError(f"delay groups must be among {', '.join(SENSOR_GROUPS)} (got {', '.join(groups) or 'none'})")
+    return DelayCfg(max_steps=max_ms // step_ms, groups=tuple(groups), policy=policy)
 
 
 class DelayBuffer:

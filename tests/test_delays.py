@@ -119,6 +119,10 @@ def test_training_delay_randomisation_draws_a_delay_per_episode(cpu_device: str)
     with pytest.raises(ValueError, match="positive multiple of 10 ms"):
         randomised_delay(25, policy_dt=0.01)
     env = LeggedEnv(small_cfg(16, episode_length_s=0.05, delay=delay), cpu_device)  # 5-step episodes
+    imu_only = randomised_delay(50, policy_dt=0.01, groups=("imu",))
+    assert imu_only.groups == ("imu",)
+    with pytest.raises(ValueError, match="delay groups must be among imu, joints, vision, contacts"):
+        randomised_delay(50, policy_dt=0.01, groups=("gps",))
     descending_only = randomised_delay(50, policy_dt=0.01, policy="descending")
     whose = ObservationDelays.from_cfg(descending_only, env.obs_layout, 4, cpu_device)
     assert not whose.spinal.any() and whose.descending.all()  # phase 2's frozen spinal policy sees no delay

@@ -80,11 +80,14 @@ def test_critic_checkpoint_starts_the_value_function_from_another_run(
     result = run_train(
         *("--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--log_root", str(tmp_path)),
         *("--critic_checkpoint", str(source), "--solver_iterations", "2"),
+        *("--randomize_delay_ms", "30", "--randomize_delay_groups", "imu"),
     )
     assert result.returncode == 0, result.stderr[-2000:]
     assert f"critic started from {source}" in result.stdout
     (run,) = (tmp_path / "a1_spinal").iterdir()
-    assert json.loads((run / "config.json").read_text())["env"]["sim"]["solver_iterations"] == 2
+    env = json.loads((run / "config.json").read_text())["env"]
+    assert env["sim"]["solver_iterations"] == 2  # the flags reach the run's config
+    assert env["delay"]["groups"] == ["imu"] and env["delay"]["max_steps"] == 3
 
     def count(path: Path) -> float:
         return float(torch.load(path, weights_only=True)["critic_state_dict"]["obs_normalizer.count"])
@@ -201,6 +204,7 @@ def test_actor_checkpoint_starts_the_actor_and_holds_it_while_the_critic_warms_u
         (["--critic_warmup", "-1"], "--critic_warmup must be 0 or more (got -1)"),
         (["--actor_checkpoint", "resources/policies/a1_descending.pt"], "is for task 'a1_descending'"),
         (["--randomize_delay_policy", "legs"], "invalid choice: 'legs'"),
+        (["--randomize_delay_groups", "gps"], "invalid choice: 'gps'"),
         (["--capture_env_step", "maybe"], "invalid choice: 'maybe'"),
         (["--ppo", "hiercpg.rl.ppo:Nope"], "PPO class 'hiercpg.rl.ppo:Nope' cannot be found"),
         (["--ppo", "torch:nn"], "'torch:nn' is not a PPO class"),
