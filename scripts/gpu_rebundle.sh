@@ -6,12 +6,17 @@
 # parts as fit (two at a 22.6 MiB tree; three once the tree passes ~23 MiB). stage.sh learns the count.
 #
 #   ../shared/tools/gpu-bundle && bash scripts/gpu_rebundle.sh
+#   bash scripts/gpu_rebundle.sh --resplit   # parts this script made, split again for today's tree (seconds)
 set -euo pipefail
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-cat .gpu/part-* | xz -d | tar -C "$tmp" -xf -
-rm -rf "$tmp/site/mujoco/doc" "$tmp/site/glfw"
-tar -C "$tmp" -cf - site | xz -T2 -9e > "$tmp/site.tar.xz"
+if [ "${1:-}" = "--resplit" ]; then
+  cat .gpu/part-* > "$tmp/site.tar.xz"
+else
+  cat .gpu/part-* | xz -d | tar -C "$tmp" -xf -
+  rm -rf "$tmp/site/mujoco/doc" "$tmp/site/glfw"
+  tar -C "$tmp" -cf - site | xz -T2 -9e > "$tmp/site.tar.xz"
+fi
 tree=$(git ls-files -z | xargs -0 stat -c %s | awk '{s+=$1} END {print s}')
 room=$((64 * 1048576 - tree - 65536))  # 64 KiB for stage.sh and files not yet committed
 size=$(stat -c %s "$tmp/site.tar.xz")
