@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING  # noqa: E402
 
 from hiercpg import LOGS_DIR  # noqa: E402
 from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail, positive_int  # noqa: E402
-from hiercpg.delays import SENSOR_GROUPS, TRAINING_DELAY_GROUPS  # noqa: E402
+from hiercpg.delays import SENSOR_GROUPS, TRAINING_DELAY_GROUPS, randomised_delay  # noqa: E402
 from hiercpg.rl.checkpoints import (  # noqa: E402
     CheckpointError,
     check_compatible,
@@ -231,7 +231,6 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
 
 def _env_cfg_from_flags(args: argparse.Namespace, env_cfg: EnvCfg, task_name: str) -> EnvCfg:
     """The task's env config with what the flags change (spinal actor, env step, solver cap, sensor delays)."""
-    from hiercpg.delays import randomised_delay
     from hiercpg.envs.descending_env import DescendingEnvCfg
 
     if args.spinal_checkpoint:
