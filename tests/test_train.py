@@ -268,3 +268,18 @@ def test_phase_3_trains_both_heads_and_its_checkpoint_exports_as_a_hierarchy(tmp
 
     out = export("a1_joint", checkpoint, tmp_path / "exported")
     assert {"controller.pt", "weights.pt", "metadata.json"} <= {p.name for p in out.iterdir()}
+
+
+@pytest.mark.gpu
+def test_phase_3_trains_with_the_graphed_update_on_a_gpu(tmp_path: Path) -> None:
+    """The default PPO captures its minibatch step in the second update: with phase 3's trust-region hooks
+    on the spinal head's gradients too (the hooks run inside the captured backward pass)."""
+    root = tmp_path / "logs"
+    flags = ("--num_envs", "64", "--max_iterations", "4", "--device", "cuda", "--log_root", str(root))
+    result = run_train("--task", "a1_joint", *flags)
+    assert result.returncode == 0, result.stderr[-2000:]
+    (run,) = (root / "a1_joint").iterdir()
+    assert json.loads((run / "config.json").read_text())["train"]["algorithm"]["class_name"].endswith("GraphedPPO")
+    state = torch.load(run / "model_3.pt", weights_only=True)["actor_state_dict"]
+    anchor, weight = state["spinal_anchor_0_weight"], state["mlp.spinal.0.weight"]
+    assert torch.isfinite(weight).all() and not torch.equal(anchor, weight)
