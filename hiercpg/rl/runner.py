@@ -6,7 +6,6 @@ import dataclasses
 import datetime
 import enum
 import json
-import re
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -160,9 +159,13 @@ def _load_same_shapes(module: torch.nn.Module, state: dict[str, torch.Tensor], n
     module.load_state_dict(state)
 
 
+_RUN_STAMP = "%Y-%m-%d_%H-%M-%S"
+_RUN_STAMP_LENGTH = len(datetime.datetime(2000, 1, 1).strftime(_RUN_STAMP))  # fixed width
+
+
 def new_run_dir(log_root: Path, run_name: str = "") -> Path:
     """logs/<task>/<date>_<time>[_<run_name>]/, created fresh; an existing name gets a numeric suffix."""
-    stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    stamp = datetime.datetime.now().strftime(_RUN_STAMP)
     base = f"{stamp}_{run_name}" if run_name else stamp
     log_root.mkdir(parents=True, exist_ok=True)
     for suffix in range(1000):
@@ -175,13 +178,14 @@ def new_run_dir(log_root: Path, run_name: str = "") -> Path:
     raise RuntimeError(f"could not create a fresh run folder under {log_root}")
 
 
-_RUN_STAMP = re.compile(r"^\d{4}-\d{2}-\d{2}_\d{2}-\d{2}-\d{2}(?:_(?P<name>.+))?$")
-
-
 def run_name_of(run_dir: Path) -> str:
     """The --run_name part of a folder new_run_dir made ('' for a folder it did not make)."""
-    match = _RUN_STAMP.match(run_dir.name)
-    return (match.group("name") or "") if match else ""
+    stamp, rest = run_dir.name[:_RUN_STAMP_LENGTH], run_dir.name[_RUN_STAMP_LENGTH:]
+    try:
+        datetime.datetime.strptime(stamp, _RUN_STAMP)
+    except ValueError:
+        return ""
+    return rest[1:] if rest.startswith("_") else ""
 
 
 def output_dir(checkpoint: Path, task: str, what: str) -> Path:
