@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> Path | None:
         nargs="+",
         choices=SENSOR_GROUPS,
         default=list(TRAINING_DELAY_GROUPS),
-        help="which sensors --randomize_delay_ms delays (default: imu joints vision)",
+        help=f"which sensors --randomize_delay_ms delays (default: {' '.join(TRAINING_DELAY_GROUPS)})",
     )
     parser.add_argument(
         "--actor_checkpoint",
