@@ -57,31 +57,34 @@ def _gap(a: torch.Tensor, b: torch.Tensor) -> float:
 
 @pytest.mark.gpu
 @pytest.mark.parametrize("compile_mode", ["off", "cuda"])
-def test_captured_env_step_matches_the_eager_step(compile_mode: str) -> None:
+def test_captured_env_step_matches_the_uncaptured_step(compile_mode: str) -> None:
     # MuJoCo Warp's contact and constraint accumulation is not bitwise deterministic (on an H100 joint
     # velocities of two runs drifted by ~2e-3 after 30 steps), so the captured env is held to the spread
-    # of two eager envs, not to bitwise equality.
-    eager, twin = _deterministic_env(False), _deterministic_env(False)
-    captured = _deterministic_env(True, compile_mode)  # replayed graphs, of compiled blocks with "cuda"
+    # of two uncaptured envs, not to bitwise equality. Those run the same blocks, compiled with "cuda":
+    # inductor's fused kernels round unlike eager torch, and contacts grew that into a 2.1e-3 gap within 30
+    # steps (an H200, session 24, while two eager envs agreed to 1e-6), so eager references would test the
+    # compiler's rounding, not the capture; tests/test_compiled_step.py holds compiled to eager.
+    uncaptured, twin = _deterministic_env(False, compile_mode), _deterministic_env(False, compile_mode)
+    captured = _deterministic_env(True, compile_mode)  # replayed graphs of the same blocks
     generator = torch.Generator(device="cuda").manual_seed(0)
     for _ in range(30):
         actions = torch.rand(32, 8, device="cuda", generator=generator) * 2.0 - 1.0
-        (obs_e, rew_e, done_e, _), (obs_t, _, _, _) = eager.step(actions), twin.step(actions)
+        (obs_u, rew_u, done_u, _), (obs_t, _, _, _) = uncaptured.step(actions), twin.step(actions)
         obs_c, rew_c, done_c, _ = captured.step(actions)
-        spread = _gap(obs_t["critic"], obs_e["critic"])
-        assert _gap(obs_c["critic"], obs_e["critic"]) <= 10.0 * spread + 1e-3
-        assert _gap(rew_c, rew_e) <= 1e-3
-        assert torch.equal(done_c, done_e)
-    assert captured._post_reset_graph.captured and not eager._post_reset_graph.captured
+        spread = _gap(obs_t["critic"], obs_u["critic"])
+        assert _gap(obs_c["critic"], obs_u["critic"]) <= 10.0 * spread + 1e-3
+        assert _gap(rew_c, rew_u) <= 1e-3
+        assert torch.equal(done_c, done_u)
+    assert captured._post_reset_graph.captured and not uncaptured._post_reset_graph.captured
 
-    # Tip the first 8 robots over: the replayed step must terminate and reset them like the eager one.
-    for env in (eager, captured):
+    # Tip the first 8 robots over: the replayed step must terminate and reset them like the uncaptured one.
+    for env in (uncaptured, captured):
         env.sim.qpos[:8, 3:7] = torch.tensor([0.0, 1.0, 0.0, 0.0], device="cuda")
     zeros = torch.zeros(32, 8, device="cuda")
-    (obs_e, _, done_e, _), (obs_c, _, done_c, _) = eager.step(zeros), captured.step(zeros)
-    assert done_c[:8].all() and torch.equal(done_c, done_e)
+    (obs_u, _, done_u, _), (obs_c, _, done_c, _) = uncaptured.step(zeros), captured.step(zeros)
+    assert done_c[:8].all() and torch.equal(done_c, done_u)
     assert (captured.episode_length_buf[:8] == 0).all()
-    torch.testing.assert_close(obs_c["critic"][:8], obs_e["critic"][:8], atol=1e-4, rtol=1e-4)  # fresh stance
+    torch.testing.assert_close(obs_c["critic"][:8], obs_u["critic"][:8], atol=1e-4, rtol=1e-4)  # fresh stance
     # The returned observation is the one of the state after the reset, not a stale buffer.
     clip = captured.cfg.observations.clip
     fresh = captured.obs_layout.compute(captured.state).clamp(-clip, clip)
