@@ -1,7 +1,7 @@
 """Evaluate a policy: velocity tracking and falls at fixed commanded speeds.
 
     python -m hiercpg.eval --task a1_spinal --checkpoint PATH [--num_envs 100] [--duration 20]
-                           [--vx 0.5 1.0 1.5 2.0] [--device D] [--json]
+                           [--vx 0.5 1.0 1.5 2.0] [--device D] [--json] [--solver_iterations N]
 
 For each speed, num_envs robots start from randomised stances and run the deterministic policy
 (no observation noise, no pushes) for `duration` seconds. Per robot, the forward velocity is its
@@ -82,6 +82,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
     parser.add_argument("--json", action="store_true", help="one JSON object per row")
     parser.add_argument("--seed", type=int, default=0, help="seed of the starts and observation noise")
+    parser.add_argument(
+        "--solver_iterations",
+        type=positive_int,
+        help="cap on the constraint solver's iterations per substep, as train.py's (default: the MJCF's 10)",
+    )
     args = parser.parse_args(argv)
     if not 0 <= args.warmup < args.duration:
         fail(f"--warmup ({args.warmup}) must be in [0, --duration ({args.duration}))")
@@ -104,10 +109,13 @@ def _evaluate(args) -> list[dict]:
     actor = None
     for vx in args.vx:
         cfg = eval_env_cfg(task.make_env_cfg(), args.num_envs, vx, args.duration)
+        if args.solver_iterations is not None:
+            cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, solver_iterations=args.solver_iterations))
         env = task.env_class(cfg, device)
         actor = actor or task_policy(task, env, checkpoint, device)
         row = evaluate_speed(env, functools.partial(act, actor), args.duration, args.warmup)
-        rows.append({**row, "seed": args.seed})
+        cap = {} if args.solver_iterations is None else {"solver_iterations_cap": args.solver_iterations}
+        rows.append({**row, "seed": args.seed, **cap})
         print_row(
             rows[-1],
             args.json,

@@ -23,6 +23,23 @@ def test_eval_reports_tracking_and_falls_of_the_committed_policy(capsys) -> None
         assert printed["mean_vx"] > 0.2
 
 
+def test_eval_runs_the_engine_under_the_solver_cap_it_reports(monkeypatch, capsys) -> None:
+    engine_caps = []
+
+    def evaluate_and_read_the_solver(env, *args):
+        row = original(env, *args)
+        engine_caps.append(int(env.sim.model.opt.iterations))  # test_sim: the loop obeys it
+        return row
+
+    original = evaluation.evaluate_speed
+    monkeypatch.setattr(evaluation, "evaluate_speed", evaluate_and_read_the_solver)
+    flags = ["--num_envs", "2", "--duration", "1.0", "--warmup", "0.5", "--vx", "1.0", "--device", "cpu", "--json"]
+    (row,) = evaluation.main([*flags, "--solver_iterations", "1"])
+    assert row["solver_iterations_cap"] == 1 and engine_caps == [1]
+    (row,) = evaluation.main(flags)
+    assert "solver_iterations_cap" not in row and engine_caps[1] == 10  # the MJCF's
+
+
 def test_eval_env_keeps_the_robust_robots_and_drops_the_pushes() -> None:
     base = get_task("a1_spinal_robust").make_env_cfg()
     assert base.randomization.push_interval_s  # the task pushes while it trains
@@ -39,6 +56,7 @@ def test_eval_env_keeps_the_robust_robots_and_drops_the_pushes() -> None:
         (["--checkpoint", "missing.pt"], "missing.pt"),
         (["--task", "a1_flying"], "unknown task 'a1_flying'"),
         (["--warmup", "3", "--duration", "2"], "--warmup"),
+        (["--solver_iterations", "0"], "--solver_iterations"),
     ],
 )
 def test_eval_errors_are_one_line(args: list[str], message: str, capsys, tmp_path: Path) -> None:
