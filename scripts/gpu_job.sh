@@ -9,7 +9,8 @@
 #   run) and use the helpers below. Its output goes to $RES/job<N>.log.
 #   A job gets the budget that is left, less 20 s for packing (in $JOB_SECONDS); jobs that no longer fit
 #   are skipped.
-# - A warp kernel cache carried as .gpu/warp_cache.tgz is unpacked first (saves ~80 s of compiles), and
+# - A warp kernel cache carried as .gpu/warp_cache.tgz (or staged into /tmp/gpu by .gpu/stage.sh) is
+#   unpacked first (saves ~80 s of compiles), and
 #   the cache is packed back into $OUT/warp_cache.tgz at the end, for the next machine; torch.compile's
 #   cache likewise (.gpu/inductor_cache.tgz -> $OUT/inductor_cache.tgz).
 # - Helpers: newest_model TASK (the newest run's highest model_<N>.pt under logs/TASK/),
@@ -52,7 +53,9 @@ keep_runs() {  # keep_runs TASK SUFFIX: every run folder logs/TASK/*SUFFIX, as k
 }
 export -f newest_run newest_model keep_run keep_runs
 
-if [ -f .gpu/warp_cache.tgz ]; then mkdir -p ~/.cache/warp && tar xzf .gpu/warp_cache.tgz -C ~/.cache/warp; fi
+for cache in .gpu/warp_cache.tgz /tmp/gpu/warp_cache.tgz; do  # carried now, or by a staging call (stage.sh)
+  if [ -f "$cache" ]; then mkdir -p ~/.cache/warp && tar xzf "$cache" -C ~/.cache/warp && break; fi
+done
 # torch.compile's (inductor's) kernel cache, for the compiled env step: kept beside warp's the same way.
 export TORCHINDUCTOR_CACHE_DIR=~/.cache/torchinductor
 mkdir -p "$TORCHINDUCTOR_CACHE_DIR"

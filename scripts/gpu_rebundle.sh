@@ -25,4 +25,8 @@ parts=$(( (size + room - 1) / room ))
 rm -f .gpu/part-*
 split -n "$parts" -a 2 "$tmp/site.tar.xz" .gpu/part-
 sed -i "s/-lt [0-9]* /-lt $parts /; s/of [0-9]* parts/of $parts parts/" .gpu/stage.sh
+# A warp kernel cache (.gpu/warp_cache.tgz) may ride with any staging call where the last part leaves it no
+# room: stage.sh keeps it in /tmp/gpu, where scripts/gpu_job.sh looks for it too.
+grep -q warp_cache .gpu/stage.sh ||
+  sed -i '/^mkdir -p \/tmp\/gpu$/a [ -f .gpu/warp_cache.tgz ] \&\& cp .gpu/warp_cache.tgz /tmp/gpu/' .gpu/stage.sh
 echo "gpu_rebundle: $parts parts of $(stat -c %s .gpu/part-aa) B beside a tracked tree of $tree B (64 MiB a call)"
