@@ -3,7 +3,8 @@
 # tracked tree in one device call (64 MiB in all): the tree is 22.6 MiB since session 21's policies, and the
 # tool's 44 MiB parts no longer fit. Drops what no GPU job imports (mujoco's docs, glfw: the GPU machine
 # renders nothing), recompresses with xz -9e (~4.5 min on 2 cores; 81.7 MiB), and splits into as few equal
-# parts as fit (two at a 22.6 MiB tree; three once the tree passes ~23 MiB). stage.sh learns the count.
+# parts as fit beside the tree and the warp kernel cache (four at session 24's 30.8 MiB tree with its
+# 8.6 MiB cache). stage.sh learns the count.
 #
 #   ../shared/tools/gpu-bundle && bash scripts/gpu_rebundle.sh
 #   bash scripts/gpu_rebundle.sh --resplit   # parts this script made, split again for today's tree (seconds)
@@ -19,14 +20,16 @@ else
 fi
 tree=$(git ls-files -z | xargs -0 stat -c %s | awk '{s+=$1} END {print s}')
 room=$((64 * 1048576 - tree - 65536))  # 64 KiB for stage.sh and files not yet committed
+# The warp kernel cache rides with one of the calls (stage.sh keeps it), so each part leaves room for it too.
+if [ -f .gpu/warp_cache.tgz ]; then room=$((room - $(stat -c %s .gpu/warp_cache.tgz))); fi
 size=$(stat -c %s "$tmp/site.tar.xz")
 [ "$room" -gt 0 ] || { echo "gpu_rebundle: the tracked tree ($tree B) leaves no room in a call" >&2; exit 1; }
 parts=$(( (size + room - 1) / room ))
 rm -f .gpu/part-*
 split -n "$parts" -a 2 "$tmp/site.tar.xz" .gpu/part-
 sed -i "s/-lt [0-9]* /-lt $parts /; s/of [0-9]* parts/of $parts parts/" .gpu/stage.sh
-# A warp kernel cache (.gpu/warp_cache.tgz) may ride with any staging call where the last part leaves it no
-# room: stage.sh keeps it in /tmp/gpu, where scripts/gpu_job.sh looks for it too.
+# The warp kernel cache (.gpu/warp_cache.tgz) may ride with any of the calls, a staging one too: stage.sh
+# keeps it in /tmp/gpu, where scripts/gpu_job.sh looks for it.
 grep -q warp_cache .gpu/stage.sh ||
   sed -i '/^mkdir -p \/tmp\/gpu$/a [ -f .gpu/warp_cache.tgz ] \&\& cp .gpu/warp_cache.tgz /tmp/gpu/' .gpu/stage.sh
 echo "gpu_rebundle: $parts parts of $(stat -c %s .gpu/part-aa) B beside a tracked tree of $tree B (64 MiB a call)"
