@@ -132,4 +132,6 @@ def test_a_block_whose_compile_fails_warns_and_runs_uncompiled(capsys) -> None:
 
     graph = TorchGraph(work, enabled=False, compile=True, backend=broken_backend)
     assert graph().tolist() == [2.0, 2.0] and graph().tolist() == [4.0, 4.0]  # the work done once per call
-    assert "torch.compile of work failed, running it uncompiled" in capsys.readouterr().err
+    warning = capsys.readouterr().err
+    assert "torch.compile of work failed, running it uncompiled" in warning
+    assert "RuntimeError: no C++ compiler here" in warning  # what the backend raised, not only that it did

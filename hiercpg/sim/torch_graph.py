@@ -74,7 +74,8 @@ class TorchGraph:
         try:
             return self.fn()
         except torch._dynamo.exc.BackendCompilerFailed as error:
-            reason = str(error).strip().splitlines()[0][:200]
+            # "backend='inductor' raised:" and, on the next line, what it raised
+            reason = " ".join(line.strip() for line in str(error).strip().splitlines()[:2])[:300]
             warn(f"torch.compile of {self.name} failed, running it uncompiled ({reason})")
             self.fn = self._eager
             return self.fn()
