@@ -44,7 +44,7 @@ import mujoco
 import torch
 
 from hiercpg import ROOT_DIR
-from hiercpg.cli import ArgumentParser, fail, positive_int
+from hiercpg.cli import ArgumentParser, fail, positive_int, warn
 
 VARIANTS = {"eager": (False, False), "captured": (True, False), "compiled": (True, True)}
 """Env step variants: (replay the torch blocks as CUDA graphs, torch.compile them first)."""
@@ -309,42 +309,55 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
 
 def _measured_rows(task, device: str, sizes: list[int], steps: int, variants: list[str], sim_overrides: dict, args):
-    """Every row, in the order it is measured (raw, physics, then env, physics_in_env and train per variant)."""
-    from hiercpg.terrain.flat import FlatTerrain
+    """Every row, in the order it is measured (raw, physics, then env, physics_in_env and train per variant).
 
+    A variant that raises (the compiled climbing step on CUDA does) gives one row with its error in place of
+    its own rows, and the variants after it still run."""
     for num_envs in sizes:
-        raw = None
+        baseline: dict = {}  # the raw engine's rows, measured once per size in the first variant's env
         for variant in variants:
-            capture, compile_blocks = VARIANTS[variant]
-            compile_mode = "always" if compile_blocks else "off"
-            env_cfg = task.make_env_cfg()
-            sim = dataclasses.replace(
-                env_cfg.sim, capture_env_step=capture, compile_env_step=compile_mode, **sim_overrides
-            )
-            env_cfg = dataclasses.replace(env_cfg, num_envs=num_envs, sim=sim)
-            if args.spinal_checkpoint:
-                env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
-            env = task.env_class(env_cfg, device)
-            if raw is None:  # the same engine baselines for every env variant
-                raw = bench_raw(env, steps)
-                yield raw
-                if not isinstance(env.terrain, FlatTerrain):
-                    yield bench_raw(env, steps, on_terrain=True)
-                yield bench_physics(env, steps)
-            env_row = bench_env(env, steps)
-            env_row["ratio_to_raw"] = round(env_row["policy_steps_per_s"] / raw["policy_steps_per_s"], 3)
-            loaded = bench_physics_in_env(env, steps)
-            env_row["ratio_to_physics_in_env"] = round(env_row["policy_steps_per_s"] / loaded["policy_steps_per_s"], 3)
-            yield {**env_row, "variant": variant}
-            yield {**loaded, "variant": variant}
-            for ppo in args.ppo:
-                base = task.make_train_cfg()
-                train_cfg = dataclasses.replace(base, algorithm=dataclasses.replace(base.algorithm, class_name=ppo))
-                yield {**bench_train(env, train_cfg, task.name, args.train_iterations), "variant": variant, "ppo": ppo}
-            del env
+            rows = _variant_rows(task, device, num_envs, steps, variant, sim_overrides, args, baseline)
+            try:
+                yield from rows
+            except RuntimeError as error:
+                reason = f"{type(error).__name__}: {(str(error).strip().splitlines() or [''])[0][:300]}"
+                warn(f"bench variant '{variant}' failed at {num_envs} envs: {reason}")
+                yield {"row": "env", "num_envs": num_envs, "variant": variant, "error": reason}
             gc.collect()  # the env's graphs and warp arrays, before the next env takes the memory
     if args.cold_start:
         yield bench_cold_start(task.name, sizes[0], device)
+
+
+def _variant_rows(task, device: str, num_envs: int, steps: int, variant: str, sim_overrides: dict, args, baseline):
+    """The rows of one env variant (and, into `baseline`, the raw engine's, if no variant measured them yet)."""
+    from hiercpg.terrain.flat import FlatTerrain
+
+    capture, compile_blocks = VARIANTS[variant]
+    env_cfg = task.make_env_cfg()
+    sim = dataclasses.replace(
+        env_cfg.sim, capture_env_step=capture, compile_env_step="always" if compile_blocks else "off", **sim_overrides
+    )
+    env_cfg = dataclasses.replace(env_cfg, num_envs=num_envs, sim=sim)
+    if args.spinal_checkpoint:
+        env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
+    env = task.env_class(env_cfg, device)
+    if not baseline:  # the same engine baselines for every env variant
+        baseline["raw"] = bench_raw(env, steps)
+        yield baseline["raw"]
+        if not isinstance(env.terrain, FlatTerrain):
+            yield bench_raw(env, steps, on_terrain=True)
+        yield bench_physics(env, steps)
+    raw = baseline["raw"]
+    env_row = bench_env(env, steps)
+    env_row["ratio_to_raw"] = round(env_row["policy_steps_per_s"] / raw["policy_steps_per_s"], 3)
+    loaded = bench_physics_in_env(env, steps)
+    env_row["ratio_to_physics_in_env"] = round(env_row["policy_steps_per_s"] / loaded["policy_steps_per_s"], 3)
+    yield {**env_row, "variant": variant}
+    yield {**loaded, "variant": variant}
+    for ppo in args.ppo:
+        base = task.make_train_cfg()
+        train_cfg = dataclasses.replace(base, algorithm=dataclasses.replace(base.algorithm, class_name=ppo))
+        yield {**bench_train(env, train_cfg, task.name, args.train_iterations), "variant": variant, "ppo": ppo}
 
 
 def _emit(row: dict, as_json: bool, out) -> None:

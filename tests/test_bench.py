@@ -41,3 +41,26 @@ def test_a_bad_ppo_class_is_one_line_before_any_row(capsys) -> None:
     assert exit_info.value.code == 2
     captured = capsys.readouterr()
     assert "PPO class 'hiercpg.rl.ppo:Nope' cannot be found" in captured.err and "row=" not in captured.out
+
+
+def test_a_variant_that_raises_gives_an_error_row_and_the_next_variant_still_runs(monkeypatch, capsys) -> None:
+    measured = bench.bench_env
+
+    def env_row_failing_when_captured(env, steps):
+        if env.cfg.sim.capture_env_step:  # stands in for the compiled climbing step's error on CUDA
+            raise RuntimeError("state INTERNAL ASSERT FAILED\nmore lines")
+        return measured(env, steps)
+
+    monkeypatch.setattr(bench, "bench_env", env_row_failing_when_captured)
+    flags = ["--num_envs", "4", "--steps", "2", "--train_iterations", "1", "--ppo", "PPO", "--json"]
+    rows = bench.main([*flags, "--variants", "captured", "eager"])
+    assert [(row["row"], row.get("variant")) for row in rows] == [
+        ("raw_flat", None),
+        ("physics", None),
+        ("env", "captured"),
+        ("env", "eager"),
+        ("physics_in_env", "eager"),
+        ("train", "eager"),
+    ]
+    assert rows[2]["error"] == "RuntimeError: state INTERNAL ASSERT FAILED" and "policy_steps_per_s" not in rows[2]
+    assert "bench variant 'captured' failed at 4 envs: RuntimeError" in capsys.readouterr().err
