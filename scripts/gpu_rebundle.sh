@@ -3,7 +3,7 @@
 # tracked tree in one device call (64 MiB in all): the tree is 22.6 MiB since session 21's policies, and the
 # tool's 44 MiB parts no longer fit. Drops what no GPU job imports (mujoco's docs, glfw: the GPU machine
 # renders nothing), recompresses with xz -9e (~4.5 min on 2 cores; 81.7 MiB), and splits into as few equal
-# parts as fit beside the tree and the warp kernel cache (four at session 24's 30.8 MiB tree with its
+# parts as fit beside the tree and the warp kernel cache (four at session 24's 31.6 MiB tree with its
 # 8.6 MiB cache). stage.sh learns the count.
 #
 #   ../shared/tools/gpu-bundle && bash scripts/gpu_rebundle.sh
