@@ -15,6 +15,9 @@ if TYPE_CHECKING:
     from hiercpg.envs.observations import ObservationLayout
 
 
+SENSOR_GROUPS = ("imu", "joints", "vision", "contacts")
+
+
 @dataclass(frozen=True)
 class DelayCfg:
     """Which policy's inputs, which sensor groups, and how many policy steps of delay."""
@@ -34,9 +37,10 @@ class DelayCfg:
             raise ValueError(f"a delay cannot be negative (got steps={self.steps}, max_steps={self.max_steps})")
         if self.policy not in ("spinal", "descending", "both"):
             raise ValueError(f"delay policy must be spinal, descending or both (got '{self.policy}')")
-
-
-SENSOR_GROUPS = ("imu", "joints", "vision", "contacts")
+        if not self.groups or set(self.groups) - {*SENSOR_GROUPS, "all"}:
+            raise ValueError(
+                f"delay groups must be among {', '.join(SENSOR_GROUPS)} or all (got {', '.join(self.groups) or 'none'})"
+            )
 
 
 TRAINING_DELAY_GROUPS = ("imu", "joints", "vision")
@@ -51,9 +55,6 @@ def randomised_delay(
     step_ms = round(policy_dt * 1000)
     if max_ms <= 0 or max_ms % step_ms:
         raise ValueError(f"the delay randomisation maximum must be a positive multiple of {step_ms} ms (got {max_ms})")
-    unknown = sorted(set(groups) - set(SENSOR_GROUPS))
-    if unknown or not groups:
-        raise ValueError(f"delay groups must be among {', '.join(SENSOR_GROUPS)} (got {', '.join(groups) or 'none'})")
     return DelayCfg(max_steps=max_ms // step_ms, groups=tuple(groups), policy=policy)
 
 

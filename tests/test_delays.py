@@ -37,6 +37,9 @@ def test_bad_delays_are_refused() -> None:
         DelayCfg(steps=-1)
     with pytest.raises(ValueError, match="spinal, descending or both"):
         DelayCfg(steps=1, policy="cerebellum")
+    with pytest.raises(ValueError, match="delay groups must be among imu, joints, vision, contacts or all"):
+        DelayCfg(steps=1, groups=("imu", "gps"))
+    assert DelayCfg(steps=1, groups=("all",)).groups == ("all",)
 
 
 def test_env_delays_only_the_chosen_group_of_the_chosen_policy(cpu_device: str) -> None:
