@@ -14,7 +14,7 @@ from pathlib import Path  # noqa: E402
 from typing import TYPE_CHECKING  # noqa: E402
 
 from hiercpg import LOGS_DIR  # noqa: E402
-from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail, positive_int  # noqa: E402
+from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail, nonnegative_float, positive_int  # noqa: E402
 from hiercpg.delays import SENSOR_GROUPS, TRAINING_DELAY_GROUPS, randomised_delay  # noqa: E402
 from hiercpg.rl.checkpoints import (  # noqa: E402
     CheckpointError,
@@ -28,6 +28,7 @@ from hiercpg.rl.checkpoints import (  # noqa: E402
 
 if TYPE_CHECKING:
     from hiercpg.envs.config import EnvCfg
+    from hiercpg.rl.config import PpoCfg
 
 
 def main(argv: list[str] | None = None) -> Path | None:
@@ -92,6 +93,11 @@ def main(argv: list[str] | None = None) -> Path | None:
         metavar="CLASS",
         help="the PPO class, e.g. PPO (rsl_rl's own) or hiercpg.rl.ppo:SyncFreePPO (default: the task's)",
     )
+    parser.add_argument(
+        "--entropy_coef",
+        type=nonnegative_float,
+        help="PPO's entropy bonus (PpoCfg.entropy_coef; default: the task's, 0.01); repeat it when resuming",
+    )
     parser.add_argument("--distributed", action="store_true", help="multi-GPU under torchrun (one rank per GPU)")
     parser.add_argument("--video", action="store_true", help="record clips of 4 robots into <run>/videos/")
     parser.add_argument("--video_interval", type=positive_int, default=100, help="iterations between clips")
@@ -110,7 +116,6 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
 
     from hiercpg.registry import get_task
     from hiercpg.rl.distributed import configure_nccl, rank_setup
-    from hiercpg.rl.ppo import check_ppo_class
     from hiercpg.rl.runner import Runner, dump_config, new_run_dir, run_name_of
     from hiercpg.sim import resolve_device
 
@@ -128,13 +133,9 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     num_envs = args.num_envs or (train_cfg.cpu_num_envs if on_cpu else env_cfg.num_envs)
     max_iterations = args.max_iterations or (train_cfg.cpu_max_iterations if on_cpu else train_cfg.max_iterations)
     env_cfg = _env_cfg_from_flags(args, dataclasses.replace(env_cfg, num_envs=num_envs), task.name)
-    if args.ppo is not None:
-        check_ppo_class(args.ppo)
-        train_cfg = dataclasses.replace(
-            train_cfg, algorithm=dataclasses.replace(train_cfg.algorithm, class_name=args.ppo)
-        )
     train_cfg = dataclasses.replace(
         train_cfg,
+        algorithm=_algorithm_from_flags(args, train_cfg.algorithm),
         seed=rank.seed,
         max_iterations=max_iterations,
         experiment_name=args.experiment_name or train_cfg.experiment_name,
@@ -252,6 +253,18 @@ def _env_cfg_from_flags(args: argparse.Namespace, env_cfg: EnvCfg, task_name: st
         )
         env_cfg = dataclasses.replace(env_cfg, delay=delay)
     return env_cfg
+
+
+def _algorithm_from_flags(args: argparse.Namespace, algorithm: PpoCfg) -> PpoCfg:
+    """The task's PPO settings with what the flags change (the PPO class, the entropy bonus)."""
+    from hiercpg.rl.ppo import check_ppo_class
+
+    if args.ppo is not None:
+        check_ppo_class(args.ppo)
+        algorithm = dataclasses.replace(algorithm, class_name=args.ppo)
+    if args.entropy_coef is not None:
+        algorithm = dataclasses.replace(algorithm, entropy_coef=args.entropy_coef)
+    return algorithm
 
 
 def _critic_warmup_from_flags(args: argparse.Namespace) -> int:

@@ -61,7 +61,8 @@ def test_two_iterations_train_and_write_a_run(first_run: tuple[Path, subprocess.
 def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.CompletedProcess]) -> None:
     root, _ = first_run
     result = run_train(
-        "--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--log_root", str(root), "--resume"
+        *("--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--log_root", str(root), "--resume"),
+        *("--entropy_coef", "0.002"),
     )
     assert result.returncode == 0, result.stderr[-2000:]
     assert "at iteration 2" in result.stdout and "Learning iteration 2/3" in result.stdout
@@ -69,6 +70,8 @@ def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.
     assert len(runs) == 2  # a new run folder; the first run is untouched
     assert all(run.name.endswith("_first") for run in runs)  # the resumed run keeps the first one's name
     assert (runs[-1] / "model_2.pt").exists() and not (runs[0] / "model_2.pt").exists()
+    entropy = [json.loads((run / "config.json").read_text())["train"]["algorithm"]["entropy_coef"] for run in runs]
+    assert entropy == [0.01, 0.002]  # the flag changes the resumed run's PPO, not the task's default
 
 
 def test_critic_checkpoint_starts_the_value_function_from_another_run(
@@ -208,6 +211,7 @@ def test_actor_checkpoint_starts_the_actor_and_holds_it_while_the_critic_warms_u
         (["--capture_env_step", "maybe"], "invalid choice: 'maybe'"),
         (["--ppo", "hiercpg.rl.ppo:Nope"], "PPO class 'hiercpg.rl.ppo:Nope' cannot be found"),
         (["--ppo", "torch:nn"], "'torch:nn' is not a PPO class"),
+        (["--entropy_coef", "-0.1"], "must be a finite number of 0 or more (got -0.1)"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path: Path, args: list[str], message: str) -> None:
