@@ -310,5 +310,8 @@ def test_experiments_write_into_a_fresh_run_folder_unless_told(tmp_path: Path, m
     told = parse_experiment_args(parser, ["--out", str(tmp_path / "mine"), "--task", "a1_descending_climb"], "x")
     assert told.out == tmp_path / "mine" and told.policy.checkpoint.endswith("a1_descending_climb.pt")
     assert told.policy.task.name == "a1_descending_climb" and told.policy.env_cfg.offsets.z_range == (-0.08, 0.20)
-    raised = parse_experiment_args(parser, ["--out", str(tmp_path / "b"), "--nconmax", "80", "--njmax", "256"], "x")
-    assert (raised.policy.env_cfg.sim.nconmax, raised.policy.env_cfg.sim.njmax) == (80, 256)
+    engine = ["--nconmax", "80", "--njmax", "256", "--solver_iterations", "2"]
+    raised = parse_experiment_args(parser, ["--out", str(tmp_path / "b"), *engine], "x")
+    sim = raised.policy.env_cfg.sim
+    assert (sim.nconmax, sim.njmax, sim.solver_iterations) == (80, 256, 2)
+    assert told.policy.env_cfg.sim.solver_iterations is None  # the MJCF's, unless told

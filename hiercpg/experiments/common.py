@@ -37,6 +37,11 @@ def experiment_parser(prog: str, description: str | None) -> ArgumentParser:
         "--njmax", type=positive_int, help="MuJoCo Warp constraint rows per world (default: the task's)"
     )
     parser.add_argument(
+        "--solver_iterations",
+        type=positive_int,
+        help="cap on the constraint solver's iterations per substep (default: the MJCF's 10)",
+    )
+    parser.add_argument(
         "--out",
         type=Path,
         default=None,
@@ -71,7 +76,7 @@ def parse_experiment_args(parser: ArgumentParser, argv: list[str] | None, experi
 
 def policy_source(args, task_name: str, checkpoint: str | None, spinal_checkpoint: str | None) -> PolicySource:
     """A PolicySource of a registered hierarchical task (its committed policy unless a checkpoint is named),
-    with the MuJoCo Warp buffer sizes of args (--nconmax, --njmax); a one-line exit on a bad task."""
+    with the MuJoCo Warp settings of args (--nconmax, --njmax, --solver_iterations); a one-line exit on a bad task."""
     from hiercpg.cli import fail
     from hiercpg.registry import get_task
 
@@ -82,9 +87,10 @@ def policy_source(args, task_name: str, checkpoint: str | None, spinal_checkpoin
     env_cfg = task.make_env_cfg()
     if not isinstance(env_cfg, DescendingEnvCfg):
         fail(f"task '{task_name}' is not a hierarchical (descending) task")
-    buffers = {k: v for k, v in (("nconmax", args.nconmax), ("njmax", args.njmax)) if v is not None}
-    if buffers:  # a warning "... overflowed (raise nconmax)" names what to raise
-        env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, **buffers))
+    names = ("nconmax", "njmax", "solver_iterations")  # a warning "... overflowed (raise nconmax)" names what to raise
+    engine = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
+    if engine:
+        env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, **engine))
     return PolicySource(task, env_cfg, checkpoint or str(committed_policy(task.name)), spinal_checkpoint)
 
 
