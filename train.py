@@ -14,7 +14,15 @@ from pathlib import Path  # noqa: E402
 from typing import TYPE_CHECKING  # noqa: E402
 
 from hiercpg import LOGS_DIR  # noqa: E402
-from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail, nonnegative_float, positive_int  # noqa: E402
+from hiercpg.cli import (  # noqa: E402
+    ArgumentParser,
+    UsageError,
+    add_legged_gym_args,
+    add_solver_iterations_arg,
+    fail,
+    nonnegative_float,
+    positive_int,
+)
 from hiercpg.delays import SENSOR_GROUPS, TRAINING_DELAY_GROUPS, randomised_delay  # noqa: E402
 from hiercpg.rl.checkpoints import (  # noqa: E402
     CheckpointError,
@@ -83,11 +91,7 @@ def main(argv: list[str] | None = None) -> Path | None:
         choices=("on", "off"),
         help="replay the env's torch blocks as CUDA graphs (SimulationCfg.capture_env_step; default: the task's)",
     )
-    parser.add_argument(
-        "--solver_iterations",
-        type=positive_int,
-        help="cap on the constraint solver's iterations per substep (SimulationCfg; default: the MJCF's 10)",
-    )
+    add_solver_iterations_arg(parser, "the run's env")
     parser.add_argument(
         "--ppo",
         metavar="CLASS",

@@ -44,7 +44,7 @@ import mujoco
 import torch
 
 from hiercpg import ROOT_DIR
-from hiercpg.cli import ArgumentParser, fail, positive_int, warn
+from hiercpg.cli import ArgumentParser, add_solver_iterations_arg, fail, first_line, positive_int, warn
 
 VARIANTS = {"eager": (False, False), "captured": (True, False), "compiled": (True, True)}
 """Env step variants: (replay the torch blocks as CUDA graphs, torch.compile them first)."""
@@ -255,11 +255,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument(
         "--njmax", type=positive_int, help="MuJoCo Warp constraint rows per world (default: the task's)"
     )
-    parser.add_argument(
-        "--solver_iterations",
-        type=positive_int,
-        help="cap on the constraint solver's iterations per substep, every row's engine (default: the MJCF's 10)",
-    )
+    add_solver_iterations_arg(parser, "every row's engine")
     parser.add_argument(
         "--sensors_every_substep",
         action="store_true",
@@ -320,7 +316,7 @@ def _measured_rows(task, device: str, sizes: list[int], steps: int, variants: li
             try:
                 yield from rows
             except RuntimeError as error:
-                reason = f"{type(error).__name__}: {(str(error).strip().splitlines() or [''])[0][:300]}"
+                reason = f"{type(error).__name__}: {first_line(error, limit=300)}"
                 warn(f"bench variant '{variant}' failed at {num_envs} envs: {reason}")
                 yield {"row": "env", "num_envs": num_envs, "variant": variant, "error": reason}
             gc.collect()  # the env's graphs and warp arrays, before the next env takes the memory

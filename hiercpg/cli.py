@@ -70,6 +70,15 @@ def nonnegative_float(text: str) -> float:
     return value
 
 
+def add_solver_iterations_arg(parser: argparse.ArgumentParser, applies_to: str) -> None:
+    """--solver_iterations N, the same flag in every tool (SimulationCfg.solver_iterations)."""
+    parser.add_argument(
+        "--solver_iterations",
+        type=positive_int,
+        help=f"cap on the constraint solver's iterations per substep, {applies_to} (default: the MJCF's 10)",
+    )
+
+
 def add_legged_gym_args(parser: argparse.ArgumentParser, training: bool = True) -> None:
     """legged_gym's flags: --task --num_envs --seed --max_iterations --resume --load_run --checkpoint ...
     (training=False: only those that playing a policy uses)."""

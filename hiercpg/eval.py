@@ -18,7 +18,7 @@ import functools
 import torch
 
 from hiercpg import committed_policy
-from hiercpg.cli import ArgumentParser, UsageError, fail, positive_int, print_row
+from hiercpg.cli import ArgumentParser, UsageError, add_solver_iterations_arg, fail, positive_int, print_row
 from hiercpg.envs.config import CommandCfg, EnvCfg
 from hiercpg.rl.checkpoints import CheckpointError
 
@@ -82,11 +82,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
     parser.add_argument("--json", action="store_true", help="one JSON object per row")
     parser.add_argument("--seed", type=int, default=0, help="seed of the starts and observation noise")
-    parser.add_argument(
-        "--solver_iterations",
-        type=positive_int,
-        help="cap on the constraint solver's iterations per substep, as train.py's (default: the MJCF's 10)",
-    )
+    add_solver_iterations_arg(parser, "as train.py's")
     args = parser.parse_args(argv)
     if not 0 <= args.warmup < args.duration:
         fail(f"--warmup ({args.warmup}) must be in [0, --duration ({args.duration}))")

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 
 from hiercpg import committed_policy
-from hiercpg.cli import ArgumentParser, positive_int
+from hiercpg.cli import ArgumentParser, add_solver_iterations_arg, positive_int
 from hiercpg.cpg import LEG_NAMES
 from hiercpg.envs.config import InitStateCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
@@ -36,11 +36,7 @@ def experiment_parser(prog: str, description: str | None) -> ArgumentParser:
     parser.add_argument(
         "--njmax", type=positive_int, help="MuJoCo Warp constraint rows per world (default: the task's)"
     )
-    parser.add_argument(
-        "--solver_iterations",
-        type=positive_int,
-        help="cap on the constraint solver's iterations per substep (default: the MJCF's 10)",
-    )
+    add_solver_iterations_arg(parser, "every hierarchy the experiment runs")
     parser.add_argument(
         "--out",
         type=Path,
@@ -87,7 +83,8 @@ def policy_source(args, task_name: str, checkpoint: str | None, spinal_checkpoin
     env_cfg = task.make_env_cfg()
     if not isinstance(env_cfg, DescendingEnvCfg):
         fail(f"task '{task_name}' is not a hierarchical (descending) task")
-    names = ("nconmax", "njmax", "solver_iterations")  # a warning "... overflowed (raise nconmax)" names what to raise
+    # The flags a warning names (e.g. "... overflowed (raise nconmax)"), and the solver cap.
+    names = ("nconmax", "njmax", "solver_iterations")
     engine = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
     if engine:
         env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, **engine))
