@@ -65,6 +65,12 @@ def main(argv: list[str] | None = None) -> Path | None:
         help=f"which sensors --randomize_delay_ms delays (default: {' '.join(TRAINING_DELAY_GROUPS)})",
     )
     parser.add_argument(
+        "--randomize_delay_undelayed_share",
+        type=float,
+        default=0.0,
+        help="with --randomize_delay_ms: the share of episodes with no delay at all (0 <= share < 1; default 0)",
+    )
+    parser.add_argument(
         "--actor_checkpoint",
         help="start a new run's actor from this exported actor or model_<N>.pt of the same task",
     )
@@ -250,10 +256,16 @@ def _env_cfg_from_flags(args: argparse.Namespace, env_cfg: EnvCfg, task_name: st
     if args.solver_iterations is not None:
         sim = dataclasses.replace(sim, solver_iterations=args.solver_iterations)
     env_cfg = dataclasses.replace(env_cfg, sim=sim)
+    if args.randomize_delay_undelayed_share and args.randomize_delay_ms is None:
+        raise UsageError("--randomize_delay_undelayed_share applies with --randomize_delay_ms")
     if args.randomize_delay_ms is not None:
         policy_dt = env_cfg.physics_dt * env_cfg.decimation
         delay = randomised_delay(
-            args.randomize_delay_ms, policy_dt, args.randomize_delay_policy, tuple(args.randomize_delay_groups)
+            args.randomize_delay_ms,
+            policy_dt,
+            args.randomize_delay_policy,
+            tuple(args.randomize_delay_groups),
+            args.randomize_delay_undelayed_share,
         )
         env_cfg = dataclasses.replace(env_cfg, delay=delay)
     return env_cfg

@@ -31,10 +31,15 @@ class DelayCfg:
     max_steps: int = 0
     """Training randomisation: if > 0, every episode of every env draws its delay uniformly from 0..max_steps
     policy steps (for these groups and policies), and `steps` is not used."""
+    undelayed_share: float = 0.0
+    """Training randomisation: the share of episodes with no delay at all; the rest draw from 0..max_steps.
+    Keeps the undelayed task in the training mix (a uniform draw gives it 1 episode in max_steps + 1)."""
 
     def __post_init__(self) -> None:
         if self.steps < 0 or self.max_steps < 0:
             raise ValueError(f"a delay cannot be negative (got steps={self.steps}, max_steps={self.max_steps})")
+        if not 0.0 <= self.undelayed_share < 1.0:
+            raise ValueError(f"the undelayed share of episodes must be in [0, 1) (got {self.undelayed_share})")
         if self.policy not in ("spinal", "descending", "both"):
             raise ValueError(f"delay policy must be spinal, descending or both (got '{self.policy}')")
         if not self.groups or set(self.groups) - {*SENSOR_GROUPS, "all"}:
@@ -47,15 +52,19 @@ TRAINING_DELAY_GROUPS = ("imu", "joints", "vision")
 
 
 def randomised_delay(
-    max_ms: int, policy_dt: float, policy: str = "both", groups: tuple[str, ...] = TRAINING_DELAY_GROUPS
+    max_ms: int,
+    policy_dt: float,
+    policy: str = "both",
+    groups: tuple[str, ...] = TRAINING_DELAY_GROUPS,
+    undelayed_share: float = 0.0,
 ) -> DelayCfg:
     """Delay randomisation for training: the sensor groups of `policy`'s inputs (IMU, joint states and
     height map of both policies by default), delayed by a fresh draw from 0..max_ms in every episode (max_ms
-    a multiple of the policy step)."""
+    a multiple of the policy step), except for the undelayed share of episodes."""
     step_ms = round(policy_dt * 1000)
     if max_ms <= 0 or max_ms % step_ms:
         raise ValueError(f"the delay randomisation maximum must be a positive multiple of {step_ms} ms (got {max_ms})")
-    return DelayCfg(max_steps=max_ms // step_ms, groups=tuple(groups), policy=policy)
+    return DelayCfg(max_steps=max_ms // step_ms, groups=tuple(groups), policy=policy, undelayed_share=undelayed_share)
 
 
 class DelayBuffer:
@@ -123,7 +132,7 @@ class ObservationDelays:
         steps = torch.full((num_envs,), 0 if cfg.max_steps else cfg.steps, device=device)
         delays.set(steps, columns.expand(num_envs, -1), *whose, capacity=cfg.max_steps)
         if cfg.max_steps:
-            delays.resample(torch.ones(num_envs, dtype=torch.bool, device=device), cfg.max_steps)
+            delays.resample(torch.ones(num_envs, dtype=torch.bool, device=device), cfg.max_steps, cfg.undelayed_share)
         return delays
 
     def set(
@@ -144,10 +153,13 @@ class ObservationDelays:
         self.spinal, self.descending = spinal.to(self.device), descending.to(self.device)
         self._restart.fill_(True)
 
-    def resample(self, envs: torch.Tensor, max_steps: int) -> None:
+    def resample(self, envs: torch.Tensor, max_steps: int, undelayed_share: float = 0.0) -> None:
         """New delays drawn uniformly from 0..max_steps for the envs where envs (N,) is True (training
-        randomisation, at their episode start); in place, so it can run inside a captured graph."""
+        randomisation, at their episode start), none for a share of them; in place, so it can run inside a
+        captured graph."""
         drawn = torch.randint(0, max_steps + 1, (self.num_envs,), device=self.device)
+        if undelayed_share:
+            drawn.masked_fill_(torch.rand(self.num_envs, device=self.device) < undelayed_share, 0)
         self._steps.copy_(torch.where(envs, drawn, self._steps))
         self._mask.copy_(self._columns & (self._steps > 0).unsqueeze(1))
 

@@ -112,6 +112,21 @@ def test_resampled_delays_stay_in_range_and_change_only_the_chosen_envs() -> Non
     assert torch.equal(out[:, 0], expected) and torch.equal(out[:, 2], expected) and (out[:, 1] == 6.0).all()
 
 
+def test_an_undelayed_share_of_episodes_draws_no_delay() -> None:
+    torch.manual_seed(0)
+    delays = ObservationDelays(num_envs=4000, num_obs=2, device="cpu")
+    every_env = torch.ones(4000, dtype=torch.bool)
+    delays.set(torch.zeros(4000), torch.ones(4000, 2, dtype=torch.bool), every_env, every_env, capacity=4)
+    delays.resample(every_env, 4)
+    uniform_zeros = (delays._steps == 0).float().mean()
+    delays.resample(every_env, 4, undelayed_share=0.5)
+    mixed = delays._steps
+    # 0.5 undelayed, the other half uniform over 0..4: P(0) = 0.5 + 0.5 / 5 = 0.6 (uniform alone: 0.2).
+    assert abs(float(uniform_zeros) - 0.2) < 0.03 and abs(float((mixed == 0).float().mean()) - 0.6) < 0.03
+    assert set(mixed.tolist()) == set(range(5))  # the delayed half still draws every delay
+    assert torch.equal(delays._mask, delays._columns & (mixed > 0).unsqueeze(1))
+
+
 def test_training_delay_randomisation_draws_a_delay_per_episode(cpu_device: str) -> None:
     from hiercpg.delays import randomised_delay
     from hiercpg.envs.legged_env import LeggedEnv

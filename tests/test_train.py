@@ -84,6 +84,7 @@ def test_critic_checkpoint_starts_the_value_function_from_another_run(
         *("--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--log_root", str(tmp_path)),
         *("--critic_checkpoint", str(source), "--solver_iterations", "2"),
         *("--randomize_delay_ms", "30", "--randomize_delay_groups", "imu"),
+        *("--randomize_delay_undelayed_share", "0.5"),
     )
     assert result.returncode == 0, result.stderr[-2000:]
     assert f"critic started from {source}" in result.stdout
@@ -91,6 +92,7 @@ def test_critic_checkpoint_starts_the_value_function_from_another_run(
     env = json.loads((run / "config.json").read_text())["env"]
     assert env["sim"]["solver_iterations"] == 2  # the flags reach the run's config
     assert env["delay"]["groups"] == ["imu"] and env["delay"]["max_steps"] == 3
+    assert env["delay"]["undelayed_share"] == 0.5
 
     def count(path: Path) -> float:
         return float(torch.load(path, weights_only=True)["critic_state_dict"]["obs_normalizer.count"])
@@ -197,6 +199,11 @@ def test_actor_checkpoint_starts_the_actor_and_holds_it_while_the_critic_warms_u
         (["--task", "a1_descending", "--spinal_checkpoint", "/nonexistent/a1_spinal.pt"], "does not exist"),
         (["--spinal_checkpoint", "x.pt"], "applies to hierarchical tasks"),
         (["--randomize_delay_ms", "25"], "positive multiple of 10 ms (got 25)"),
+        (["--randomize_delay_undelayed_share", "0.5"], "applies with --randomize_delay_ms"),
+        (
+            ["--randomize_delay_ms", "30", "--randomize_delay_undelayed_share", "1"],
+            "the undelayed share of episodes must be in [0, 1) (got 1.0)",
+        ),
         (["--resume", "--critic_checkpoint", "x.pt"], "a resumed run brings its own critic"),
         (["--resume", "--actor_checkpoint", "x.pt"], "a resumed run brings its own actor"),
         (["--resume", "--curriculum_checkpoint", "x.pt"], "a resumed run brings its own curriculum"),

@@ -208,7 +208,7 @@ class LeggedEnv(VecEnv):
         dones = self._step_out.dones
         self._reset_state(dones)
         if self.cfg.delay.max_steps:  # delay randomisation: each episode its own delay
-            self.delays.resample(dones, self.cfg.delay.max_steps)
+            self.delays.resample(dones, self.cfg.delay.max_steps, self.cfg.delay.undelayed_share)
         self.randomizer.push(self.sim.qvel[:, 0:3], self.episode_length_buf)
         self.state = self._refresh_state()
         self._resample_commands_due()
