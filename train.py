@@ -38,6 +38,11 @@ if TYPE_CHECKING:
     from hiercpg.envs.config import EnvCfg
     from hiercpg.rl.config import PpoCfg
 
+FIRST_UPDATES_HELD = 2
+"""Updates a trained actor is held for when it starts a new run with a trained critic: its fresh optimiser's
+moments and the KL-adaptive learning rate settle on the discarded steps (two suffice: the probe's first free
+update then stays at the schedule's KL, ~0.03)."""
+
 
 def main(argv: list[str] | None = None) -> Path | None:
     """Parse flags, build the env and runner, train; returns the run folder (None on ranks > 0)."""
@@ -77,7 +82,8 @@ def main(argv: list[str] | None = None) -> Path | None:
     parser.add_argument(
         "--critic_warmup",
         type=int,
-        help="iterations in which only the critic learns (default: 50 with --actor_checkpoint alone, else 0)",
+        help="iterations in which only the critic learns (with --actor_checkpoint: 50 by default, 2 if "
+        "--critic_checkpoint is given too; else 0)",
     )
     parser.add_argument(
         "--critic_checkpoint",
@@ -295,7 +301,12 @@ def _critic_warmup_from_flags(args: argparse.Namespace) -> int:
         raise UsageError(f"--critic_warmup must be 0 or more (got {args.critic_warmup})")
     if args.critic_warmup is not None:
         return args.critic_warmup
-    return 50 if args.actor_checkpoint and not args.critic_checkpoint else 0
+    if not args.actor_checkpoint:
+        return 0
+    # A fresh critic needs many updates; a trained one a couple, because the optimiser is new either way: Adam's
+    # first step moves every weight by the full learning rate, a KL of ~0.8 on a trained actor at the config's
+    # 1e-3, before the KL-adaptive rate has come down (scripts/probes/first_update_kl.py).
+    return 50 if not args.critic_checkpoint else FIRST_UPDATES_HELD
 
 
 def _print_summary(runner, env, task: str, run_dir: Path, seconds: float) -> None:

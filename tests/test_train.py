@@ -118,9 +118,12 @@ def test_a_run_goes_on_from_its_exported_actor_and_critic(
         *("--actor_checkpoint", str(actor_file), "--critic_checkpoint", str(critic_file)),
     )
     assert result.returncode == 0, result.stderr[-2000:]
-    assert "only the critic learns" not in result.stdout  # a warm critic needs no warm-up
+    # A trained critic still gets a new optimiser: the actor is held for its first two updates.
+    assert "only the critic learns in the first 2 iterations" in result.stdout
     (model,) = (logs / "a1_spinal").glob("*/model_0.pt")
     saved, trained = torch.load(source, weights_only=True), torch.load(model, weights_only=True)
+    held = trained["actor_state_dict"]
+    assert all(torch.equal(held[k], v) for k, v in saved["actor_state_dict"].items() if "normalizer" not in k)
     for net in ("actor_state_dict", "critic_state_dict"):  # both normalisers went on counting
         count = saved[net]["obs_normalizer.count"] + 8 * 24
         assert trained[net]["obs_normalizer.count"] == count
