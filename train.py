@@ -82,8 +82,8 @@ def main(argv: list[str] | None = None) -> Path | None:
     parser.add_argument(
         "--critic_warmup",
         type=int,
-        help="iterations in which only the critic learns (with --actor_checkpoint: 50 by default, 2 if "
-        "--critic_checkpoint is given too; else 0)",
+        help="iterations in which only the critic learns (with --actor_checkpoint: 50 by default, "
+        f"{FIRST_UPDATES_HELD} if --critic_checkpoint is given too; else 0)",
     )
     parser.add_argument(
         "--critic_checkpoint",
@@ -304,7 +304,7 @@ def _critic_warmup_from_flags(args: argparse.Namespace) -> int:
     if not args.actor_checkpoint:
         return 0
     # A fresh critic needs many updates; a trained one a couple, because the optimiser is new either way: Adam's
-    # first step moves every weight by the full learning rate, a KL of ~0.8 on a trained actor at the config's
+    # first step moves every weight by the full learning rate, a KL of ~1 on a trained actor at the config's
     # 1e-3, before the KL-adaptive rate has come down (scripts/probes/first_update_kl.py).
     return 50 if not args.critic_checkpoint else FIRST_UPDATES_HELD
 
