@@ -38,10 +38,13 @@ if TYPE_CHECKING:
     from hiercpg.envs.config import EnvCfg
     from hiercpg.rl.config import PpoCfg
 
+FRESH_CRITIC_WARMUP = 50
+"""Updates a trained actor (--actor_checkpoint) is held for while a fresh critic learns its first values."""
 FIRST_UPDATES_HELD = 2
-"""Updates a trained actor is held for when it starts a new run with a trained critic: its fresh optimiser's
-moments and the KL-adaptive learning rate settle on the discarded steps (two suffice: the probe's first free
-update then stays at the schedule's KL, ~0.03)."""
+"""Updates a trained actor is held for when it starts a new run with a trained critic: the optimiser is new either
+way, and Adam's first step moves every weight by the full learning rate (a KL of ~1 on a trained actor at the
+config's 1e-3, scripts/probes/first_update_kl.py); its moments and the KL-adaptive rate settle on the discarded
+steps (two suffice: the probe's first kept update then stays at the schedule's KL, ~0.03)."""
 
 
 def main(argv: list[str] | None = None) -> Path | None:
@@ -82,7 +85,7 @@ def main(argv: list[str] | None = None) -> Path | None:
     parser.add_argument(
         "--critic_warmup",
         type=int,
-        help="iterations in which only the critic learns (with --actor_checkpoint: 50 by default, "
+        help=f"iterations in which only the critic learns (with --actor_checkpoint: {FRESH_CRITIC_WARMUP} by default, "
         f"{FIRST_UPDATES_HELD} if --critic_checkpoint is given too; else 0)",
     )
     parser.add_argument(
@@ -303,10 +306,7 @@ def _critic_warmup_from_flags(args: argparse.Namespace) -> int:
         return args.critic_warmup
     if not args.actor_checkpoint:
         return 0
-    # A fresh critic needs many updates; a trained one a couple, because the optimiser is new either way: Adam's
-    # first step moves every weight by the full learning rate, a KL of ~1 on a trained actor at the config's
-    # 1e-3, before the KL-adaptive rate has come down (scripts/probes/first_update_kl.py).
-    return 50 if not args.critic_checkpoint else FIRST_UPDATES_HELD
+    return FIRST_UPDATES_HELD if args.critic_checkpoint else FRESH_CRITIC_WARMUP
 
 
 def _print_summary(runner, env, task: str, run_dir: Path, seconds: float) -> None:
