@@ -2,9 +2,9 @@
 # Re-pack the GPU bundle that ../shared/tools/gpu-bundle wrote into .gpu/ so that each part fits beside the
 # tracked tree in one device call (64 MiB in all): the tree is 22.6 MiB since session 21's policies, and the
 # tool's 44 MiB parts no longer fit. Drops what no GPU job imports (mujoco's docs, glfw: the GPU machine
-# renders nothing), recompresses with xz -9e (~4.5 min on 2 cores; 81.7 MiB), and splits into as few equal
-# parts as fit beside the tree and the warp kernel cache (four at session 24's 31.6 MiB tree with its
-# 8.6 MiB cache). stage.sh learns the count.
+# renders nothing), recompresses with xz -9e (~4.5 min on 2 cores; 81.7 MiB), and splits into as few
+# parts as fit beside the tree, the last one smaller, to ride with the job beside the warp kernel cache (four
+# at session 32's 39.0 MiB tree). stage.sh learns the count.
 #
 #   ../shared/tools/gpu-bundle && bash scripts/gpu_rebundle.sh
 #   bash scripts/gpu_rebundle.sh --resplit   # parts this script made, split again for today's tree (seconds)
@@ -20,16 +20,20 @@ else
 fi
 tree=$(git ls-files -z | xargs -0 stat -c %s | awk '{s+=$1} END {print s}')
 room=$((64 * 1048576 - tree - 65536))  # 64 KiB for stage.sh and files not yet committed
-# The warp kernel cache rides with one of the calls (stage.sh keeps it), so each part leaves room for it too.
-if [ -f .gpu/warp_cache.tgz ]; then room=$((room - $(stat -c %s .gpu/warp_cache.tgz))); fi
-size=$(stat -c %s "$tmp/site.tar.xz")
 [ "$room" -gt 0 ] || { echo "gpu_rebundle: the tracked tree ($tree B) leaves no room in a call" >&2; exit 1; }
-parts=$(( (size + room - 1) / room ))
+# Every part but the last fills a call; the last, smaller one rides with the job, and the warp kernel cache
+# with it where both fit.
 rm -f .gpu/part-*
-split -n "$parts" -a 2 "$tmp/site.tar.xz" .gpu/part-
+split -b "$room" -a 2 "$tmp/site.tar.xz" .gpu/part-
+parts=$(ls .gpu/part-* | wc -l)
+last=$(stat -c %s "$(ls .gpu/part-* | tail -1)")
 sed -i "s/-lt [0-9]* /-lt $parts /; s/of [0-9]* parts/of $parts parts/" .gpu/stage.sh
 # The warp kernel cache (.gpu/warp_cache.tgz) may ride with any of the calls, a staging one too: stage.sh
 # keeps it in /tmp/gpu, where scripts/gpu_job.sh looks for it.
 grep -q warp_cache .gpu/stage.sh ||
   sed -i '/^mkdir -p \/tmp\/gpu$/a [ -f .gpu/warp_cache.tgz ] \&\& cp .gpu/warp_cache.tgz /tmp/gpu/' .gpu/stage.sh
-echo "gpu_rebundle: $parts parts of $(stat -c %s .gpu/part-aa) B beside a tracked tree of $tree B (64 MiB a call)"
+cache=0
+[ -f .gpu/warp_cache.tgz ] && cache=$(stat -c %s .gpu/warp_cache.tgz)
+if [ $((last + cache)) -le "$room" ]; then where="the last part, with the job"; else where="a staging call of its own"; fi
+echo "gpu_rebundle: $parts parts ($(stat -c %s .gpu/part-aa) B, the last $last B) beside a tracked tree of $tree B" \
+  "(64 MiB a call); carry .gpu/warp_cache.tgz ($cache B) with $where"
