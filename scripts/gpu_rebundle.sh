@@ -18,8 +18,9 @@ else
   rm -rf "$tmp/site/mujoco/doc" "$tmp/site/glfw"
   tar -C "$tmp" -cf - site | xz -T2 -9e > "$tmp/site.tar.xz"
 fi
-tree=$(git ls-files -z | xargs -0 stat -c %s | awk '{s+=$1} END {print s}')
-room=$((64 * 1048576 - tree - 65536))  # 64 KiB for stage.sh and files not yet committed
+# The device tool counts what the files take on disk (whole blocks), not their byte sizes.
+tree=$(git ls-files -z | du -c -B1 --files0-from=- | tail -1 | cut -f1)
+room=$((64 * 1048576 - tree - 1048576))  # 1 MiB for stage.sh, block rounding and files not yet committed
 [ "$room" -gt 0 ] || { echo "gpu_rebundle: the tracked tree ($tree B) leaves no room in a call" >&2; exit 1; }
 # Every part but the last fills a call; the last, smaller one rides with the job, and the warp kernel cache
 # with it where both fit.

@@ -7,7 +7,7 @@ that the GPU uses; the term functions stay the reference.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import pytest
 import torch
@@ -16,6 +16,7 @@ import torch._inductor.config as inductor_config
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.rewards import RewardParams, RewardTable
 from hiercpg.envs.state import RobotState
+from hiercpg.registry import get_task
 from hiercpg.sim import SimulationCfg
 from hiercpg.tasks.a1_descending import DESCENDING_TERMS
 from hiercpg.tasks.a1_descending_climb import CLIMB_REWARDS
@@ -74,7 +75,7 @@ def same_random_numbers() -> Iterator[None]:
         yield
 
 
-def _env(compile_mode: str):
+def _flat_env(compile_mode: str):
     from hiercpg.envs.legged_env import LeggedEnv
 
     torch.manual_seed(3)
@@ -82,9 +83,19 @@ def _env(compile_mode: str):
     return LeggedEnv(cfg, "cpu")
 
 
-def test_compiled_env_step_matches_the_eager_step(same_random_numbers: None) -> None:
-    eager, compiled = _env("off"), _env("always")
-    actions = torch.randn(12, 4, 8, generator=torch.Generator().manual_seed(1))
+def _climbing_env(compile_mode: str):
+    """The climbing task: curriculum terrain, height map, and the frozen spinal actor inside `_pre_physics`."""
+    task = get_task("a1_descending_climb")
+    cfg = task.make_env_cfg()
+    torch.manual_seed(3)
+    sim = dataclasses.replace(cfg.sim, compile_env_step=compile_mode)
+    return task.env_class(dataclasses.replace(cfg, num_envs=4, sim=sim), "cpu")
+
+
+@pytest.mark.parametrize("make_env", [_flat_env, _climbing_env], ids=["flat", "climbing"])
+def test_compiled_env_step_matches_the_eager_step(make_env: Callable, same_random_numbers: None) -> None:
+    eager, compiled = make_env("off"), make_env("always")
+    actions = torch.randn(12, 4, eager.num_actions, generator=torch.Generator().manual_seed(1))
     for step, action in enumerate(actions):
         results = []
         for env in (eager, compiled):
@@ -98,7 +109,10 @@ def test_compiled_env_step_matches_the_eager_step(same_random_numbers: None) -> 
         assert torch.allclose(critic_c, critic_e, atol=1e-4), step
         assert torch.allclose(rew_c, rew_e, atol=1e-5), step
         assert log_e.keys() == log_c.keys()
-    assert compiled.state.base_pos_w[:, 2].min() > 0.15  # the robots stood on: not a trivially equal state
+    # The robots stood upright (not a trivially equal state), and no block fell back to eager code.
+    assert (compiled.state.projected_gravity_b[:, 2] < -0.8).all()
+    blocks = (compiled._pre_physics_graph, compiled._post_physics_graph, compiled._post_reset_graph)
+    assert all(block.compiled for block in blocks), [block.name for block in blocks if not block.compiled]
 
 
 def test_an_unknown_compile_mode_is_a_clear_error() -> None:

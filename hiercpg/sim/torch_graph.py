@@ -38,6 +38,11 @@ class TorchGraph:
     def captured(self) -> bool:
         return self._graph is not None
 
+    @property
+    def compiled(self) -> bool:
+        """Whether fn runs torch.compile'd code (False with compile off, or after a failed compile)."""
+        return self.fn is not self._eager
+
     def invalidate(self) -> None:
         """Capture again at the next call (after the tensors the function reads were replaced)."""
         self._graph, self._outputs = None, None
