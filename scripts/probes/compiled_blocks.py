@@ -3,12 +3,12 @@
     python scripts/probes/compiled_blocks.py [--task a1_descending_climb] [--num_envs 4096] [--device cuda]
                                              [--blocks _pre_physics _post_physics _post_reset]
 
-The env's own fallback (hiercpg.sim.TorchGraph) keeps only the first 300 characters of a compile failure, and
-the climbing task's compiled step fails on CUDA (compiling `_pre_physics` fails, then the compiled
-`_post_physics` raises PyTorch's "Hit PythonDispatcher dispatch key but PythonDispatcherTLS was not set" in the
-`hiercpg::trunk_state` custom op). Here each block is handed to torch.compile on its own, outside any CUDA
-graph, after one eager env step, and called twice; `--blocks _post_physics` alone, in a fresh process, says
-whether the second failure needs the first. On the CPU every block compiles (tests/test_compiled_step.py).
+The env's own fallback (hiercpg.sim.TorchGraph) keeps only the first 300 characters of a compile failure. Here
+each block is handed to torch.compile on its own, outside any CUDA graph, after one eager env step, and called
+twice; `--blocks _post_physics` alone, in a fresh process, says whether a later failure needs an earlier one.
+Session 33 (docs/results.md) found with it why the climbing task's compiled step failed on the GPU machine's torch
+2.11: the frozen spinal actor ran under torch.inference_mode (pytorch/pytorch#169477), and the failed compile
+broke the blocks compiled after it. It runs on the CPU too (`--device cpu --num_envs 8`).
 """
 
 from __future__ import annotations
