@@ -307,8 +307,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
 def _measured_rows(task, device: str, sizes: list[int], steps: int, variants: list[str], sim_overrides: dict, args):
     """Every row, in the order it is measured (raw, physics, then env, physics_in_env and train per variant).
 
-    A variant that raises (the compiled climbing step on CUDA did, under torch 2.11, before session 33) gives
-    one row with its error in place of its own rows, and the variants after it still run."""
+    A variant that raises (a compile that fails at run time, say) gives one row with its error in place of its
+    own rows, and the variants after it still run."""
     for num_envs in sizes:
         baseline: dict = {}  # the raw engine's rows, measured once per size in the first variant's env
         for variant in variants:
