@@ -79,8 +79,8 @@ class DescendingEnv(LeggedEnv):
 
     def _apply_actions(self, actions: torch.Tensor) -> None:
         """The frozen spinal actor sets mu, nu; the learned raw output (N, 8) sets x_off, z_off."""
-        # no_grad, not inference_mode: torch.compile of this block fails under inference_mode before PyTorch 2.12
-        # (pytorch/pytorch#169477), and the frozen actor's weights need no grad either way.
+        # no_grad, not inference_mode: torch.compile of this block fails under inference_mode in PyTorch 2.11 (the
+        # GPU machine's; pytorch/pytorch#169477), and the frozen actor's weights need no grad either way.
         with torch.no_grad():
             spinal_raw = self.spinal_actor(self._obs)
         self._apply_spinal(spinal_raw)
