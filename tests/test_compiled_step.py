@@ -109,8 +109,10 @@ def test_compiled_env_step_matches_the_eager_step(make_env: Callable, same_rando
         assert torch.allclose(critic_c, critic_e, atol=1e-4), step
         assert torch.allclose(rew_c, rew_e, atol=1e-5), step
         assert log_e.keys() == log_c.keys()
-    # The robots stood upright (not a trivially equal state), and no block fell back to eager code.
-    assert (compiled.state.projected_gravity_b[:, 2] < -0.8).all()
+    # The robots stood on (not a trivially equal state): trunk height above the ground under it, flat or not.
+    base_w = compiled.state.base_pos_w
+    assert (base_w[:, 2] - compiled.terrain.heights(base_w[:, :2])).min() > 0.15
+    # No block fell back to eager code.
     blocks = (compiled._pre_physics_graph, compiled._post_physics_graph, compiled._post_reset_graph)
     assert all(block.compiled for block in blocks), [block.name for block in blocks if not block.compiled]
 
