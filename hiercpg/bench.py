@@ -1,7 +1,7 @@
 """Throughput benchmark: raw MuJoCo Warp vs our env vs end-to-end PPO, in one process on one device.
 
     python -m hiercpg.bench [--task a1_spinal] [--num_envs 4096 16384] [--variants eager captured compiled]
-                            [--device cuda] [--json] [--cold_start]
+                            [--device cuda] [--json] [--cold_start] [--inductor KEY=VALUE ...]
 
 Rows, for each num_envs (same compiled robot model, same device):
   raw_flat     mujoco_warp.step of the robot on flat ground (the task's robot and physics dt) with the
@@ -28,6 +28,7 @@ Physics steps/s = policy steps/s x decimation.
 
 from __future__ import annotations
 
+import ast
 import contextlib
 import copy
 import dataclasses
@@ -42,6 +43,7 @@ import time
 
 import mujoco
 import torch
+import torch._inductor.config as inductor_config
 
 from hiercpg import ROOT_DIR
 from hiercpg.cli import ArgumentParser, add_solver_iterations_arg, fail, first_line, positive_int, warn
@@ -262,6 +264,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
         help="the env evaluates MuJoCo's sensors at every substep, as raw_flat does (default: the last one only)",
     )
     parser.add_argument(
+        "--inductor",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="torch._inductor.config options for the compiled variant, e.g. combo_kernels=True (default: torch's)",
+    )
+    parser.add_argument(
         "--ppo",
         nargs="+",
         default=["hiercpg.rl.ppo:GraphedPPO", "hiercpg.rl.ppo:SyncFreePPO", "PPO"],
@@ -277,6 +286,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         device = resolve_device(args.device)
         for name in args.ppo:  # before any row is measured
             check_ppo_class(name)
+        inductor = inductor_options(args.inductor)
     except ValueError as error:
         fail(str(error))
     on_gpu = device.startswith("cuda")
@@ -295,13 +305,36 @@ def main(argv: list[str] | None = None) -> list[dict]:
         if getattr(args, name):
             sim_overrides[name] = getattr(args, name)
 
-    with contextlib.redirect_stdout(sys.stderr):
+    with contextlib.redirect_stdout(sys.stderr), inductor_config.patch(inductor):
         for row in _measured_rows(task, device, sizes, steps, variants, sim_overrides, args):
             # The cap under its own name: "solver_iterations" is the measured mean of the rows that read it.
             flags = {("solver_iterations_cap" if k == "solver_iterations" else k): v for k, v in sim_overrides.items()}
+            if inductor:
+                flags["inductor"] = inductor
             rows.append({"task": task.name, "device": card, **flags, **row})
             _emit(rows[-1], args.json, row_out)
     return rows
+
+
+def inductor_options(items: list[str]) -> dict:
+    """`KEY=VALUE` strings as torch._inductor.config options (VALUE a Python literal, else a string); a key
+    inductor does not have, or an item without "=", is a ValueError that names it."""
+    options = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--inductor takes KEY=VALUE (got '{item}')")
+        try:
+            value = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            value = text
+        try:
+            with inductor_config.patch({key: value}):
+                pass
+        except AttributeError:
+            raise ValueError(f"torch._inductor.config has no option '{key}' (torch {torch.__version__})") from None
+        options[key] = value
+    return options
 
 
 def _measured_rows(task, device: str, sizes: list[int], steps: int, variants: list[str], sim_overrides: dict, args):

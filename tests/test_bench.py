@@ -64,3 +64,36 @@ def test_a_variant_that_raises_gives_an_error_row_and_the_next_variant_still_run
     ]
     assert rows[2]["error"] == "RuntimeError: state INTERNAL ASSERT FAILED" and "policy_steps_per_s" not in rows[2]
     assert "bench variant 'captured' failed at 4 envs: RuntimeError" in capsys.readouterr().err
+
+
+def test_inductor_options_hold_while_the_rows_are_measured_and_are_written_into_them(monkeypatch) -> None:
+    import torch._inductor.config as inductor_config
+
+    seen = []
+    measured = bench.bench_env
+
+    def env_row_noting_the_option(env, steps):
+        seen.append(inductor_config.combo_kernels)
+        return measured(env, steps)
+
+    monkeypatch.setattr(bench, "bench_env", env_row_noting_the_option)
+    flags = ["--num_envs", "4", "--steps", "2", "--train_iterations", "1", "--ppo", "PPO"]
+    rows = bench.main([*flags, "--inductor", "combo_kernels=True", "max_fusion_size=32"])
+    assert seen == [True] and inductor_config.combo_kernels is False  # set for the bench only
+    assert {str(row["inductor"]) for row in rows} == {"{'combo_kernels': True, 'max_fusion_size': 32}"}
+
+
+@pytest.mark.parametrize(
+    ("item", "message"),
+    [
+        ("no_such_option=1", "torch._inductor.config has no option 'no_such_option'"),
+        ("combo_kernels", "--inductor takes KEY=VALUE (got 'combo_kernels')"),
+    ],
+)
+def test_a_bad_inductor_option_is_one_line_before_any_row(item, message, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        bench.main(["--num_envs", "4", "--steps", "2", "--inductor", item])
+    assert exit_info.value.code == 2
+    captured = capsys.readouterr()
+    assert message in captured.err and len(captured.err.strip().splitlines()) == 1
+    assert "row=" not in captured.out
