@@ -1,6 +1,7 @@
 """Where one env step's device time goes: kernels grouped by the stage that launched them.
 
     python scripts/probes/step_profile.py [--task a1_spinal] [--num_envs 4096] [--steps 20] [--device cuda]
+                                          [--compile] [--solver_iterations N]
 
 Runs the env's step stages one by one under torch's profiler (CUDA activity on a GPU, CPU on warp's CPU
 device) and prints, per stage, the device time per policy step and its largest kernels, next to the
@@ -43,9 +44,17 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     parser.add_argument("--top", type=int, default=5, help="kernels listed per stage")
+    parser.add_argument("--compile", action="store_true", help="torch.compile the torch blocks (the bench's compiled)")
+    parser.add_argument("--solver_iterations", type=int, help="cap on the solver's iterations (default: the MJCF's)")
     args = parser.parse_args()
     task = get_task(args.task)
-    cfg = dataclasses.replace(task.make_env_cfg(), num_envs=args.num_envs)
+    cfg = task.make_env_cfg()
+    sim = dataclasses.replace(
+        cfg.sim,
+        compile_env_step="always" if args.compile else cfg.sim.compile_env_step,
+        solver_iterations=args.solver_iterations or cfg.sim.solver_iterations,
+    )
+    cfg = dataclasses.replace(cfg, num_envs=args.num_envs, sim=sim)
     env = task.env_class(cfg, args.device)
     actions = torch.zeros(args.num_envs, env.num_actions, device=args.device)
     on_gpu = args.device.startswith("cuda")
@@ -83,7 +92,8 @@ def main() -> None:
             if begin <= event.time_range.start <= end:
                 per_stage[name][event.name] += event.time_range.elapsed_us()
                 break
-    print(f"{args.task}, {args.num_envs} envs, {args.device}: env.step {step_ms:.3f} ms wall clock per policy step")
+    flags = f"compile={cfg.sim.compile_env_step}, solver cap {cfg.sim.solver_iterations}"
+    print(f"{args.task}, {args.num_envs} envs, {args.device}, {flags}: env.step {step_ms:.3f} ms per policy step")
     total = 0.0
     for name in stages(env):
         kernels = per_stage[name]
