@@ -19,6 +19,7 @@ import time
 import torch
 from torch.profiler import ProfilerActivity, profile, record_function
 
+from hiercpg.cli import add_solver_iterations_arg
 from hiercpg.registry import get_task
 
 
@@ -45,7 +46,7 @@ def main() -> None:
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     parser.add_argument("--top", type=int, default=5, help="kernels listed per stage")
     parser.add_argument("--compile", action="store_true", help="torch.compile the torch blocks (the bench's compiled)")
-    parser.add_argument("--solver_iterations", type=int, help="cap on the solver's iterations (default: the MJCF's)")
+    add_solver_iterations_arg(parser, "the env's engine")
     args = parser.parse_args()
     task = get_task(args.task)
     cfg = task.make_env_cfg()
