@@ -80,7 +80,7 @@ def test_inductor_options_hold_while_the_rows_are_measured_and_are_written_into_
     flags = ["--num_envs", "4", "--steps", "2", "--train_iterations", "1", "--ppo", "PPO"]
     rows = bench.main([*flags, "--inductor", "combo_kernels=True", "max_fusion_size=32"])
     assert seen == [True] and inductor_config.combo_kernels is False  # set for the bench only
-    assert [row["inductor"] for row in rows] == [{"combo_kernels": True, "max_fusion_size": 32}] * len(rows)
+    assert rows and [row["inductor"] for row in rows] == [{"combo_kernels": True, "max_fusion_size": 32}] * len(rows)
 
 
 @pytest.mark.parametrize(
