@@ -259,6 +259,17 @@ def main(argv: list[str] | None = None) -> list[dict]:
     )
     add_solver_iterations_arg(parser, "every row's engine")
     parser.add_argument(
+        "--native_ccd",
+        choices=["on", "off"],
+        help="every row's engine collides box pairs by GJK/EPA (on) or by MuJoCo's primitive test (off, "
+        "mjDSBL_NATIVECCD); default: the task's",
+    )
+    parser.add_argument(
+        "--window_columns",
+        type=positive_int,
+        help="curriculum tasks: box columns a side placed around each robot (default: the task's)",
+    )
+    parser.add_argument(
         "--sensors_every_substep",
         action="store_true",
         help="the env evaluates MuJoCo's sensors at every substep, as raw_flat does (default: the last one only)",
@@ -301,6 +312,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
         sim_overrides["contact_sensor_maxmatch"] = args.contact_sensor_maxmatch
     if args.sensors_every_substep:
         sim_overrides["sensors_every_substep"] = True
+    if args.native_ccd:
+        sim_overrides["native_ccd"] = args.native_ccd == "on"
+    if args.window_columns and not hasattr(task.make_env_cfg().terrain, "window_columns"):
+        fail(f"--window_columns: task '{task.name}' has no box terrain")
     for name in ("nconmax", "njmax", "solver_iterations"):  # every row's engine, the raw rows' too
         if getattr(args, name):
             sim_overrides[name] = getattr(args, name)
@@ -311,6 +326,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
             flags = {("solver_iterations_cap" if k == "solver_iterations" else k): v for k, v in sim_overrides.items()}
             if inductor:
                 flags["inductor"] = inductor
+            if args.window_columns:
+                flags["window_columns"] = args.window_columns
             rows.append({"task": task.name, "device": card, **flags, **row})
             _emit(rows[-1], args.json, row_out)
     return rows
@@ -367,6 +384,10 @@ def _variant_rows(task, device: str, num_envs: int, steps: int, variant: str, si
         env_cfg.sim, capture_env_step=capture, compile_env_step="always" if compile_blocks else "off", **sim_overrides
     )
     env_cfg = dataclasses.replace(env_cfg, num_envs=num_envs, sim=sim)
+    if args.window_columns:
+        env_cfg = dataclasses.replace(
+            env_cfg, terrain=dataclasses.replace(env_cfg.terrain, window_columns=args.window_columns)
+        )
     if args.spinal_checkpoint:
         env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
     env = task.env_class(env_cfg, device)

@@ -241,3 +241,33 @@ def test_solver_iterations_caps_the_solver_loop_of_every_world() -> None:
     assert max(most_iterations(2)) == 2
     with pytest.raises(ValueError, match="solver_iterations must be at least 1"):
         SimulationCfg(solver_iterations=0)
+
+
+BOX_ON_A_BOX = """
+<mujoco>
+  <worldbody>
+    <geom name="ground" type="box" size="0.5 0.5 0.1" pos="0 0 -0.1"/>
+    <body name="crate" pos="0.05 0 0.06">
+      <freejoint/>
+      <geom name="crate" type="box" size="0.1 0.08 0.05" mass="1"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+@pytest.mark.parametrize("native_ccd", [True, False])
+def test_a_box_rests_on_a_box_with_either_box_box_collider(native_ccd: bool) -> None:
+    """native_ccd=False sets mjDSBL_NATIVECCD (MuJoCo Warp's primitive box-box test); the crate then settles
+    on the ground box as it does under GJK/EPA: resting on its face, 0.05 m up, with contacts."""
+    model = mujoco.MjModel.from_xml_string(BOX_ON_A_BOX)
+    sim = Simulation(model, 2, "cpu", SimulationCfg(native_ccd=native_ccd, use_graph=False))
+    flag = int(mujoco.mjtDisableBit.mjDSBL_NATIVECCD)
+    assert bool(sim.model.opt.disableflags & flag) is not native_ccd
+    assert model.opt.disableflags & flag == 0  # the caller's MjModel is left as it was
+    sim.set_substeps(lambda: None, 50)
+    for _ in range(4):
+        sim.step()
+    assert int(sim.data.nacon.numpy()[0]) >= 2 * 4  # each world's crate on the ground on its four corners
+    assert torch.allclose(sim.qpos[:, 2], torch.tensor(0.05), atol=2e-3)
+    assert sim.qvel.abs().max() < 1e-2

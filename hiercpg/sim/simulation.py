@@ -149,6 +149,10 @@ class SimulationCfg:
     preload_kernels: bool = True
     """Compile the warp modules the step uses in parallel before the first step: the import-time ones
     (preload_kernels()) and MuJoCo Warp's per-model ones (compile_ahead(), before each capture)."""
+    native_ccd: bool = True
+    """Collide box pairs (here the trunk with the terrain's boxes) by GJK/EPA, MuJoCo Warp's default. False sets
+    mjDSBL_NATIVECCD: its primitive box-box test instead, and, where box-box is the model's only convex pair
+    (the A1 on boxes), no GJK/EPA kernel is launched at all."""
     compile_env_step: str = "off"
     """torch.compile (inductor) the env's torch blocks, fusing their hundreds of small ops: "off", "cuda" (on
     CUDA devices only) or "always" (warp's CPU device too; tests/test_compiled_step.py checks it there)."""
@@ -182,6 +186,8 @@ class Simulation:
             self.model.opt.warn_overflow = 0  # we poll data.overflow instead of printing from the device
             if cfg.contact_sensor_maxmatch is not None:
                 self.model.opt.contact_sensor_maxmatch = cfg.contact_sensor_maxmatch
+            if not cfg.native_ccd:  # read while launching, like the other option flags
+                self.model.opt.disableflags |= int(mjw.DisableBit.NATIVECCD)
             if cfg.solver_iterations is not None:  # a launch argument of the solver's kernels: no recompile
                 self.model.opt.iterations = cfg.solver_iterations
             # make_data (not put_data): the default pose may overlap the terrain; callers set the state.
