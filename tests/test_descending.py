@@ -180,3 +180,33 @@ def test_a_policy_for_other_offset_ranges_is_refused(spinal_file: Path, cpu_devi
     with pytest.raises(CheckpointError, match="trained with another action_map"):
         load_actor(tmp_path / "desc.pt", other.get_observations(), ["policy"], 8, TrainCfg(), "a1_descending", "cpu",
                    other.policy_contract())  # fmt: skip
+
+
+def test_a_box_pool_over_the_columns_robots_reach_steps_the_same_as_the_full_one(
+    spinal_file: Path, cpu_device: str
+) -> None:
+    """Boxes no robot touches only cost broadphase work: the default 7 columns a side (robots touch columns 0-5
+    of the window, scripts/probes/box_reach.py), also under the primitive box-box test, step bit for bit as
+    12 columns under GJK/EPA do; 2 columns leave the front feet over the pit, which this comparison sees."""
+
+    def trajectory(window_columns: int, native_ccd: bool) -> torch.Tensor:
+        base = descending_cfg(spinal_file, 6)
+        cfg = dataclasses.replace(
+            base,
+            terrain=CurriculumTerrainCfg(max_init_level=9, window_columns=window_columns),
+            sim=dataclasses.replace(base.sim, native_ccd=native_ccd),
+        )
+        torch.manual_seed(0)
+        env = DescendingEnv(cfg, cpu_device)
+        actions = torch.randn(40, 6, 8, generator=torch.Generator().manual_seed(1))
+        states = []
+        for step_actions in actions:
+            env.step(step_actions)
+            states.append(env.sim.qpos.clone())
+        assert int(env.sim.data.nacon.numpy()[0]) > 0
+        return torch.stack(states)
+
+    full = trajectory(12, True)
+    assert CurriculumTerrainCfg().window_columns == 7 and not descending_cfg(spinal_file).sim.native_ccd
+    assert torch.equal(trajectory(7, True), full) and torch.equal(trajectory(7, False), full)
+    assert not torch.equal(trajectory(2, True), full)

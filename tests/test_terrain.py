@@ -61,7 +61,8 @@ def test_platform_heights_and_uneven_amplitude() -> None:
 
 def assert_heights_match_ray_casts(terrain, num_envs: int, base_x: list[float], seed: int) -> None:
     """For env k with its robot at base_x[k]: place the box pool, then compare heights() at random points
-    around it with MuJoCo ray casts onto the placed boxes."""
+    around it, within the reach the pool covers (window_behind behind the trunk, at least window_columns - 1
+    columns less window_behind ahead of it), with MuJoCo ray casts onto the placed boxes."""
     spec = mujoco.MjSpec.from_file(str(A1_XML))
     terrain.add_to_spec(spec)
     model = spec.compile()
@@ -71,13 +72,15 @@ def assert_heights_match_ray_casts(terrain, num_envs: int, base_x: list[float], 
     geom_xpos = torch.zeros(num_envs, model.ngeom, 3)
     terrain.bind(model, geom_xpos)
     rng = np.random.default_rng(seed)
+    c = terrain.cfg
+    ahead = (c.window_columns - 1) * c.courses.column_length - c.window_behind
     robot_group = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # rays see group 0 (terrain) only
     for env in range(num_envs):
         base = torch.tensor([[base_x[env], 0.0, 1.0]]).expand(num_envs, 3).contiguous()
         terrain.place_boxes(base)
         data.geom_xpos[ids] = geom_xpos[env, ids].numpy()
         points = torch.tensor(
-            np.column_stack([base_x[env] + rng.uniform(-0.5, 1.5, 60), rng.uniform(-1.0, 1.0, 60)]),
+            np.column_stack([base_x[env] + rng.uniform(-c.window_behind, ahead, 60), rng.uniform(-1.0, 1.0, 60)]),
             dtype=torch.float32,
         )
         expected = terrain.heights(points.unsqueeze(0).expand(num_envs, -1, -1))[env].numpy()

@@ -87,7 +87,8 @@ def test_box_kernel_equals_the_reference_and_touches_only_the_pool() -> None:
     ngeom, box_ids = 40, torch.arange(5, 5 + 2 * cfg.window_columns)
     geom_xpos = torch.full((NUM_ENVS, ngeom, 3), 7.0)
     terrain._box_ids, terrain._geom_xpos = box_ids.to(torch.int32), geom_xpos
-    base = torch.rand(NUM_ENVS, 3) * torch.tensor([48.0, 1.0, 1.0]) - torch.tensor([1.0, 0.5, 0.0])  # some past the end
+    base = torch.rand(NUM_ENVS, 3) * torch.tensor([48.0, 1.0, 1.0]) - torch.tensor([1.0, 0.5, 0.0])
+    base[0, 0] = cfg.courses.course_length + 1.0  # one robot past its course's end
     terrain.place_boxes(base)
     expected = reference.box_positions(
         terrain.columns,

@@ -36,8 +36,10 @@ class CurriculumTerrainCfg:
     """Random courses per (type, level) (they differ for uneven ground)."""
     max_init_level: int = 4
     """Envs start on levels 0 .. max_init_level."""
-    window_columns: int = 12
-    """Columns placed around each robot (from window_behind metres behind the trunk)."""
+    window_columns: int = 7
+    """Columns placed around each robot (from window_behind metres behind the trunk: at least 0.86 m ahead).
+    Every box is a broadphase pair with each robot geom at every substep, touched or not; the robots touch
+    columns 0-5 (scripts/probes/box_reach.py), and 7 steps bit for bit as 12 did (tests/test_descending.py)."""
     window_behind: float = 1.0
     half_width: float = 2.0
     """Lateral half-width of the walkway [m]; each column is two boxes of this width."""
