@@ -7,9 +7,19 @@ import pytest
 from hiercpg import bench
 
 
-def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
+def test_the_bench_prints_raw_physics_env_and_train_rows(monkeypatch, capsys) -> None:
+    import mujoco
+
+    seen = []
+    measured = bench.bench_env
+
+    def env_row_noting_the_engine(env, steps):
+        seen.append((env.terrain.cfg.window_columns, env.sim.model.opt.disableflags))
+        return measured(env, steps)
+
+    monkeypatch.setattr(bench, "bench_env", env_row_noting_the_engine)
     flags = ["--num_envs", "4", "--steps", "2", "--train_iterations", "1", "--nconmax", "30", "--njmax", "100"]
-    flags += ["--solver_iterations", "2"]
+    flags += ["--solver_iterations", "2", "--native_ccd", "on", "--window_columns", "5"]
     rows = bench.main(["--task", "a1_descending_climb", *flags])
     kinds = [row["row"] for row in rows]
     assert kinds == ["raw_flat", "raw_terrain", "physics", "env", "physics_in_env", "train", "train", "train"]
@@ -28,6 +38,11 @@ def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
     # The cap is written under its own name; "solver_iterations" stays the measured mean, within the cap.
     assert {row["solver_iterations_cap"] for row in rows} == {2}
     assert 1.0 <= env["solver_iterations"] <= env["solver_iterations_most"] <= 2
+    # The engine and terrain flags reach the env and are written into every row ("on": the climbing task's
+    # default is the primitive box-box test, NATIVECCD disabled).
+    native_ccd_off = mujoco.mjtDisableBit.mjDSBL_NATIVECCD
+    assert [(columns, bool(disabled & native_ccd_off)) for columns, disabled in seen] == [(5, False)]
+    assert {(row["native_ccd"], row["window_columns"]) for row in rows} == {(True, 5)}
     lines = capsys.readouterr().out.splitlines()
     # stdout holds the rows and nothing else (rsl_rl's model summaries and warp's messages go to stderr),
     # so `--json > rows.jsonl` is one JSON object per line.
@@ -35,12 +50,19 @@ def test_the_bench_prints_raw_physics_env_and_train_rows(capsys) -> None:
     assert "row=raw_terrain" in lines[1]
 
 
-def test_a_bad_ppo_class_is_one_line_before_any_row(capsys) -> None:
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--ppo", "hiercpg.rl.ppo:Nope"], "PPO class 'hiercpg.rl.ppo:Nope' cannot be found"),
+        (["--window_columns", "6"], "--window_columns: task 'a1_spinal' has no box terrain"),
+    ],
+)
+def test_a_bad_ppo_class_or_a_flag_the_task_lacks_is_one_line_before_any_row(flags, message, capsys) -> None:
     with pytest.raises(SystemExit) as exit_info:
-        bench.main(["--num_envs", "4", "--steps", "2", "--ppo", "hiercpg.rl.ppo:Nope"])
+        bench.main(["--num_envs", "4", "--steps", "2", *flags])
     assert exit_info.value.code == 2
     captured = capsys.readouterr()
-    assert "PPO class 'hiercpg.rl.ppo:Nope' cannot be found" in captured.err and "row=" not in captured.out
+    assert message in captured.err and "row=" not in captured.out
 
 
 def test_a_variant_that_raises_gives_an_error_row_and_the_next_variant_still_runs(monkeypatch, capsys) -> None:

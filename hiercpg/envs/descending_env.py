@@ -43,9 +43,11 @@ class DescendingEnvCfg(EnvCfg):
     terrain: TerrainCfg = field(default_factory=CurriculumTerrainCfg)
     height_scan: HeightScanCfg | None = field(default_factory=HeightScanCfg)
     init_state: InitStateCfg = field(default_factory=lambda: InitStateCfg(xy_range=0.3))
-    sim: SimulationCfg = field(default_factory=lambda: SimulationCfg(nconmax=64, njmax=192))
+    sim: SimulationCfg = field(default_factory=lambda: SimulationCfg(nconmax=64, njmax=192, native_ccd=False))
     """Box terrain: up to ~50 broadphase pairs per world next to risers (nconmax=24 overflowed on the
-    courses); 15 contacts and 60 constraint rows per world measured at most (fallen robots included)."""
+    courses); 15 contacts and 60 constraint rows per world measured at most (fallen robots included). The
+    trunk meets the boxes by MuJoCo's primitive box-box test, so no GJK/EPA kernel runs (env step +3.5 % on an
+    H200, docs/results.md, session 36)."""
     offsets: OffsetCfg = field(default_factory=OffsetCfg)
     spinal_checkpoint: str = str(committed_policy("a1_spinal"))
     """The phase-1 actor (an exported actor file or a training checkpoint of a1_spinal)."""
