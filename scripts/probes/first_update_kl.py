@@ -11,6 +11,9 @@ e.g. a new run from a trained actor and critic, with and without the actor held 
         --critic_checkpoint $P/beyond/a1_descending_climb_delayent_critic.pt --critic_warmup 0 \
         --log_root /tmp/kl_probe
 
+(delayent's critic left the tree in session 37: `git show 7e2e0b5f3ff7:resources/policies/beyond/\
+a1_descending_climb_delayent_critic.pt > /tmp/delayent_critic.pt` restores it.)
+
 Prints the largest KL and the learning rate of each update (held updates are discarded afterwards, but the
 optimiser and the schedule saw them). On the CPU: on CUDA the default PPO replays its minibatches as a graph,
 which this probe's host reads would break; add `--ppo hiercpg.rl.ppo:SyncFreePPO` there.
