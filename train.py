@@ -326,6 +326,11 @@ def _print_summary(runner, env, task: str, run_dir: Path, seconds: float) -> Non
             f"mean length {statistics.mean(lengths) * env.dt:.1f} s{falls}",
             flush=True,
         )
+    for name, counts in env.terrain.level_histogram().items():
+        total = sum(counts)
+        mean = sum(level * n for level, n in enumerate(counts)) / total
+        top3 = sum(counts[-3:]) / total
+        print(f"hiercpg: curriculum {name}: envs per level {counts}, mean level {mean:.2f}, top 3 rows {top3:.0%}")
     print(f"hiercpg: watch it: python play.py --task {task} --load_run {run_dir.name} [--video]", flush=True)
 
 

@@ -18,8 +18,7 @@ from hiercpg.envs.rewards import RewardParams, RewardTable
 from hiercpg.envs.state import RobotState
 from hiercpg.registry import get_task
 from hiercpg.sim import SimulationCfg
-from hiercpg.tasks.a1_descending import DESCENDING_TERMS
-from hiercpg.tasks.a1_descending_climb import CLIMB_REWARDS
+from hiercpg.tasks.a1_descending import DESCENDING_REWARDS, DESCENDING_TERMS
 from tests.conftest import small_cfg
 
 
@@ -59,7 +58,7 @@ def test_compiled_observation_and_reward_terms_match_the_functions_on_random_sta
     generator = torch.Generator().manual_seed(0)
     states = [_random_state(64, generator) for _ in range(3)]
     layout = ObservationLayout(DESCENDING_TERMS, states[0])
-    tables = [RewardTable(CLIMB_REWARDS, RewardParams(), False, 0.01, 64, "cpu") for _ in range(2)]
+    tables = [RewardTable(DESCENDING_REWARDS, RewardParams(), False, 0.01, 64, "cpu") for _ in range(2)]
     compiled_obs, compiled_rewards = torch.compile(layout.compute), torch.compile(tables[1].compute)
     for state in states:  # the same compiled code on new values (no recompiling per state)
         assert torch.allclose(compiled_obs(state), layout.compute(state), atol=1e-5, rtol=1e-5)
@@ -84,8 +83,8 @@ def _flat_env(compile_mode: str):
 
 
 def _climbing_env(compile_mode: str):
-    """The climbing task: curriculum terrain, height map, and the frozen spinal actor inside `_pre_physics`."""
-    task = get_task("a1_descending_climb")
+    """The phase-2 task: curriculum terrain, height map, and the frozen spinal actor inside `_pre_physics`."""
+    task = get_task("a1_descending")
     cfg = task.make_env_cfg()
     torch.manual_seed(3)
     sim = dataclasses.replace(cfg.sim, compile_env_step=compile_mode)

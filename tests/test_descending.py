@@ -39,7 +39,9 @@ def descending_cfg(spinal: Path, num_envs: int = 5) -> DescendingEnvCfg:
 def test_observation_groups_and_the_spinal_slice(spinal_file: Path, cpu_device: str) -> None:
     env = DescendingEnv(descending_cfg(spinal_file), cpu_device)
     obs = env.get_observations()
-    assert env.num_obs == 64 + 17 * 11 and obs["policy"].shape == (5, 251)
+    scan = env.cfg.height_scan
+    assert env.num_obs == 64 + 1 + len(scan.x) * len(scan.y) == 64 + 1 + 23 * 11  # spinal, heading, height map
+    assert obs["policy"].shape == (5, env.num_obs)
     assert torch.equal(obs["spinal"], obs["policy"][:, :64])
     assert env.num_actions == 8
 
@@ -99,7 +101,7 @@ def test_a_training_iteration_leaves_the_spinal_actor_unchanged(spinal_file: Pat
     assert result.returncode == 0, result.stderr[-2000:]
     (run,) = list((tmp_path / "a1_descending").iterdir())
     saved = torch.load(run / "model_0.pt", weights_only=True)
-    assert saved["actor_state_dict"]["mlp.0.weight"].shape == (512, 251)  # the learner is the descending actor
+    assert saved["actor_state_dict"]["mlp.0.weight"].shape == (512, 318)  # the learner is the descending actor
     after = torch.load(spinal_file, weights_only=True)["actor_state_dict"]
     assert all(torch.equal(before[k], after[k]) for k in before)
 

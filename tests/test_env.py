@@ -88,6 +88,7 @@ def test_trunk_contact_sensor_triggers_termination(cpu_device: str) -> None:
         if dones[0]:
             break
     assert dones[0] and not extras["time_outs"][0]
+    assert extras["fall_causes"][0].tolist() == [True, False, False]  # trunk contact, no tilt, not low
 
 
 def test_base_velocity_frames_match_mujoco_sensors(cpu_device: str) -> None:

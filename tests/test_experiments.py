@@ -15,7 +15,7 @@ import torch
 from tensordict import TensorDict
 
 from hiercpg import ROOT_DIR, committed_policy
-from hiercpg.experiments.common import PolicySource, descending_policy, outcome
+from hiercpg.experiments.common import CourseWalk, PolicySource, descending_policy
 from hiercpg.experiments.rough_course import DEFAULT_COURSE, load_course
 from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.terrain import CurriculumTerrainCfg
@@ -58,10 +58,27 @@ def test_fixed_course_terrain_gives_every_env_the_course() -> None:
     assert (terrain.levels == 0).all() and terrain.log() == {}
 
 
-def test_success_needs_the_end_and_no_fall() -> None:
-    reached = torch.tensor([True, True, False, False])
-    fell = torch.tensor([False, True, True, False])
-    assert outcome(reached, fell).tolist() == [True, False, False, False]
+def test_success_needs_the_end_and_no_fall_cause_on_the_way() -> None:
+    # Robot 0 got through clean; 1 got through but sank low once (a fall under the full rule, not under contact
+    # and tilt alone); 2's trunk touched down; 3 never got to the end.
+    nan = float("nan")
+    walk = CourseWalk(
+        reached=torch.tensor([True, True, False, False]),
+        fell=torch.tensor([False, False, True, False]),
+        first_causes=torch.tensor([[False, False, False], [False, False, True], [True, False, False], [False] * 3]),
+        first_x=torch.tensor([nan, 4.0, 8.7, nan]),
+        first_t=torch.tensor([nan, 3.0, 6.0, nan]),
+        furthest_x=torch.tensor([20.0, 20.0, 8.7, 5.0]),
+    )
+    assert walk.success().tolist() == [True, False, False, False]
+    assert walk.success(("trunk_contact", "tilted")).tolist() == [True, True, False, False]
+    from hiercpg.experiments.rough_course import trial_records
+
+    spans = [("flat", 0.0, 8.68), ("box", 8.68, 9.92), ("flat", 9.92, 21.0)]
+    records = trial_records(walk, 0.9, spans)
+    assert [r["ended_by"] for r in records] == ["", "low", "trunk_contact", ""]
+    assert [r["ended_in"] for r in records] == ["2:flat", "0:flat", "1:box", "0:flat"]
+    assert records[2]["ended_t"] == 6.0 and records[3]["ended_t"] is None and records[1]["success_contact_tilt"]
 
 
 @pytest.mark.parametrize(
@@ -102,12 +119,16 @@ def test_bad_course_files_are_one_line_errors(tmp_path: Path, content: str, mess
     assert not (tmp_path / "out").exists()
 
 
+DESCENDING_OBS = 64 + 1 + 23 * 11
+"""a1_descending's observation: the spinal one, the heading error and the 23 x 11 height map."""
+
+
 @pytest.fixture(scope="module")
 def random_policies(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """Untrained spinal and descending actors: enough to run the experiment commands end to end."""
     root = tmp_path_factory.mktemp("policies")
     random_actor_file(root / "spinal.pt", torch.zeros(1, 64), ["policy"], "a1_spinal", 0)
-    random_actor_file(root / "desc.pt", torch.zeros(1, 251), ["policy"], "a1_descending", 1)
+    random_actor_file(root / "desc.pt", torch.zeros(1, DESCENDING_OBS), ["policy"], "a1_descending", 1)
     return root / "spinal.pt", root / "desc.pt"
 
 
@@ -134,11 +155,16 @@ def test_rough_course_command_writes_its_table_trace_and_figure(
     )
     assert result.returncode == 0, result.stderr[-2000:]
     row = json.loads(result.stdout.strip().splitlines()[-1])
-    assert set(row) == {"vx", "trials", "successes", "falls", "mean_furthest_x", "most_failed_in"}
+    assert set(row) == {
+        "vx", "trials", "successes", "successes_contact_tilt", "falls", "mean_furthest_x", "most_failed_in"
+    }  # fmt: skip
     assert row["trials"] == 2
-    assert row["successes"] + row["falls"] <= 2
+    assert row["successes"] + row["falls"] <= 2 and row["successes"] <= row["successes_contact_tilt"]
+    trials = (tmp_path / "out" / "rough_course_trials.csv").read_text().splitlines()
+    assert trials[0].startswith("vx,trial,success,success_contact_tilt,ended_by,ended_x,ended_in") and len(trials) == 3
     assert {p.name for p in (tmp_path / "out").iterdir()} == {
         "rough_course.csv",
+        "rough_course_trials.csv",
         "rough_course_trace.csv",
         "rough_course.png",
     }
@@ -282,7 +308,8 @@ def test_segment_at_names_the_segment_that_holds_x() -> None:
     from hiercpg.experiments.rough_course import segment_at
 
     spans = [("flat", 0.0, 2.0), ("stairs_up", 2.0, 3.55), ("gap", 3.55, 3.8)]
-    assert [segment_at(spans, x) for x in (-0.5, 0.0, 2.0, 3.6, 9.0)] == ["start", "flat", "stairs_up", "gap", "end"]
+    expected = ["start", "0:flat", "1:stairs_up", "2:gap", "end"]
+    assert [segment_at(spans, x) for x in (-0.5, 0.0, 2.0, 3.6, 9.0)] == expected
 
 
 def test_every_shipped_course_file_loads_with_its_obstacles() -> None:

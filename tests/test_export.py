@@ -54,7 +54,7 @@ def test_spinal_export_matches_the_live_policy(spinal_export: tuple[Path, torch.
     assert torch.allclose(rebuilt(obs)[0], expected, atol=1e-5)
     assert spec.num_obs == 64 and spec.decimation == 10 and spec.physics_dt == 0.001
     assert spec.pd == PdGains(kp=100.0, kd=2.0, torque_limit=33.5) and spec.cpg == env.cfg.cpg
-    assert spec.terminations == TerminationCfg(trunk_contact=True, max_tilt=1.0, min_base_height=0.15)
+    assert spec.terminations == TerminationCfg() and spec.terminations.min_base_height == 0.12
     assert spec.joint_names[:3] == ("FR_hip_joint", "FR_thigh_joint", "FR_calf_joint")
     assert [t.name for t in spec.observation][:2] == ["cpg_r", "cpg_r_dot"]
     assert sum(t.size for t in spec.observation) == spec.num_obs and spec.offset_action_map is None
@@ -102,6 +102,6 @@ def test_hierarchy_export_maps_obs_to_cpg_parameters_and_offsets(tmp_path: Path,
     assert commands.shape == (8, 16) and torch.allclose(commands, expected, atol=1e-5)
     assert torch.allclose(actions, torch.cat([spinal_unit, offsets_unit], dim=1), atol=1e-6)
     rebuilt, spec = load_controller(folder)
-    assert rebuilt.hierarchical and spec.num_obs == 251 and spec.num_spinal_obs == 64
+    assert rebuilt.hierarchical and spec.num_obs == env.num_obs == 318 and spec.num_spinal_obs == 64
     assert spec.offset_map().describe() == env.offset_map.describe() and spec.height_scan == cfg.height_scan
     assert torch.allclose(rebuilt(obs)[0], expected, atol=1e-5)

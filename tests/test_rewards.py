@@ -111,15 +111,31 @@ def test_the_fall_rule_on_hand_made_states() -> None:
     from hiercpg.envs.config import TerminationCfg
 
     rule = TerminationCfg()
+    # 0: pitched 0.4 rad at a 0.30 m box edge, front feet on the box, hind feet on the ground (a climb);
+    # 1: lying on its side; 2: belly down on flat ground; 3: trunk on the box edge; 4: all feet on the box,
+    # the trunk 0.10 m above its top; 5: standing on flat ground.
     state = make_state(
-        4,
-        base_pos_w=torch.tensor([[0.0, 0, 0.30], [0.0, 0, 0.30], [0.0, 0, 0.40], [0.0, 0, 0.30]]),
-        base_euler=torch.tensor([[0.0, 0, 0], [0.0, 1.2, 0], [0.0, 0, 0], [0.0, 0, 0]]),
-        trunk_contact=torch.tensor([False, False, False, True]),
+        6,
+        base_pos_w=torch.tensor([[8.6, 0, 0.44], [0, 0, 0.12], [0, 0, 0.08], [8.6, 0, 0.36], [9, 0, 0.40], [0, 0, 0.3]]),
+        base_euler=torch.tensor([[0.0, -0.4, 0], [1.57, 0, 0], [0, 0, 0], [0, -0.3, 0], [0, 0, 0], [0, 0, 0]]),
+        trunk_contact=torch.tensor([False, False, False, True, False, False]),
     )
-    ground = torch.tensor([0.0, 0.0, 0.3, 0.0])  # robot 2 stands 0.10 m above a 0.30 m step: too low
-    assert rule.fallen(state, ground).tolist() == [False, True, True, True]
-    assert TerminationCfg(trunk_contact=False).fallen(state, ground).tolist() == [False, True, True, False]
+    support = torch.tensor([0.15, 0.0, 0.0, 0.15, 0.30, 0.0])  # mean terrain height under the four feet
+    causes = rule.fall_causes(state, support)
+    assert causes.tolist() == [
+        [False, False, False],
+        [False, True, False],
+        [False, False, True],
+        [True, False, False],
+        [False, False, True],
+        [False, False, False],
+    ]
+    assert rule.fallen(state, support).tolist() == [False, True, True, True, True, False]
+    contact_and_tilt = TerminationCfg(ends_episode=("trunk_contact", "tilted"))
+    assert contact_and_tilt.fallen(state, support).tolist() == [False, True, False, True, False, False]
+    assert torch.equal(contact_and_tilt.fall_causes(state, support), causes)  # reported all the same
+    with pytest.raises(ValueError, match="unknown fall cause"):
+        TerminationCfg(ends_episode=("sideways",))
 
 
 def test_reward_table_weights_by_dt_clips_and_reports_episode_means() -> None:

@@ -116,7 +116,44 @@ def test_curriculum_promotes_demotes_and_wraps() -> None:
     assert levels[5] == 5  # not resetting: unchanged
     assert torch.equal(terrain.columns[1], terrain.bank[terrain.types[1], 4, terrain.variants[1]])
     stats = terrain.log()
-    assert set(stats) == {f"Curriculum/level_{t}" for t in TERRAIN_TYPES} | {"Curriculum/share_top3_rows"}
+    per_type = {f"Curriculum/{stat}_{t}" for t in TERRAIN_TYPES for stat in ("level", "top3")}
+    assert set(stats) == per_type | {"Curriculum/share_top3_rows"}
+
+
+def test_per_type_level_statistics_and_histogram() -> None:
+    terrain = CurriculumTerrainCfg(max_init_level=0).make(10, "cpu")  # types 0..4, twice
+    terrain.levels[:] = torch.tensor([9, 1, 8, 0, 0, 7, 1, 2, 0, 0])
+    stats = terrain.log()
+    assert stats["Curriculum/level_stairs_up"] == pytest.approx(8.0)  # envs 0 and 5: levels 9 and 7
+    assert stats["Curriculum/top3_stairs_up"] == pytest.approx(1.0)
+    assert stats["Curriculum/top3_platforms"] == pytest.approx(0.5)  # envs 2 and 7: levels 8 and 2
+    assert stats["Curriculum/share_top3_rows"] == pytest.approx(0.3)
+    histogram = terrain.level_histogram()
+    assert histogram["stairs_up"] == [0, 0, 0, 0, 0, 0, 0, 1, 0, 1]
+    assert histogram["platforms"] == [0, 0, 1, 0, 0, 0, 0, 0, 1, 0]
+    assert sum(map(sum, histogram.values())) == 10
+
+
+def test_type_shares_put_more_envs_on_one_type() -> None:
+    terrain = CurriculumTerrainCfg(type_shares=(1, 1, 2, 1, 1)).make(600, "cpu")
+    counts = torch.bincount(terrain.types, minlength=len(TERRAIN_TYPES)).tolist()
+    assert counts == [100, 100, 200, 100, 100]
+    with pytest.raises(ValueError, match="type_shares"):
+        CurriculumTerrainCfg(type_shares=(1, 1)).make(4, "cpu")
+
+
+def test_difficulty_sizes_per_level() -> None:
+    # Ten sizes, one per level of ten: level k gets the k-th size; two sizes are a linear ramp.
+    heights = (0.05, 0.12, 0.19, 0.25, 0.29, 0.33, 0.37, 0.41, 0.45, 0.50)
+    cfg = dataclasses.replace(CFG, platform_height=heights, platform_columns=4)
+    for level, height in enumerate(heights):
+        columns = make_course("platforms", level / 9, cfg, np.random.default_rng(0))
+        assert columns[:, 1].max() == pytest.approx(height)
+        tops = columns[:, 1] > 1e-6
+        assert tops[np.argmax(tops) :][:5].tolist() == [True] * 4 + [False]  # a 4-column (1.24 m) platform
+    ramp = make_course("gaps", 0.5, CFG, np.random.default_rng(0))
+    gaps = np.diff(ramp[:, 0]) - CFG.column_length
+    assert gaps.max() == pytest.approx(0.275)  # halfway from 0.05 to 0.50
 
 
 def test_initial_levels_are_capped() -> None:

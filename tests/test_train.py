@@ -235,7 +235,7 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path: Path, args: list[str], 
 
 def test_resume_from_another_tasks_checkpoint_is_refused(tmp_path: Path) -> None:
     foreign = tmp_path / "model_9.pt"
-    weights = {"mlp.0.weight": torch.zeros(512, 251), "mlp.6.weight": torch.zeros(8, 128)}
+    weights = {"mlp.0.weight": torch.zeros(512, 318), "mlp.6.weight": torch.zeros(8, 128)}
     torch.save({"actor_state_dict": weights, "infos": {"task": "a1_descending"}}, foreign)
     result = run_train("--resume", "--checkpoint", str(foreign), "--log_root", str(tmp_path / "logs"))
     assert result.returncode == 2

@@ -29,6 +29,9 @@ class CommandCfg:
     vy_range: tuple[float, float] = (0.0, 0.0)
     yaw_rate_range: tuple[float, float] = (0.0, 0.0)
     resampling_time_s: float = 10.0
+    favour_range_ends: bool = False
+    """Draw each command from the arcsine distribution over its range (density highest at both ends; the outer
+    tenth at each end gets 20 % of the draws, not 10 %) instead of uniformly."""
 
 
 @dataclass(frozen=True)
@@ -45,22 +48,46 @@ class InitStateCfg:
     base_ang_vel_range: float = 0.2
 
 
+FALL_CAUSES = ("trunk_contact", "tilted", "low")
+"""What can end an episode as a fall, in the order of TerminationCfg.fall_causes' columns."""
+
+
 @dataclass(frozen=True)
 class TerminationCfg:
-    """Falls end an episode: trunk contact, tilt beyond max_tilt, or the trunk too low."""
+    """A fall: the trunk touches the terrain, tilts beyond max_tilt, or sinks low over the ground its feet
+    stand on. The same rule in training, the experiments and sim2sim."""
 
-    trunk_contact: bool = True
     max_tilt: float = 1.0
     """|roll| or |pitch| above this [rad] is a fall."""
-    min_base_height: float = 0.15
-    """Trunk height above the terrain below it [m]."""
+    min_base_height: float = 0.12
+    """Trunk centre above the support height, the mean terrain height under the four feet [m]. Against the
+    feet, not one point under the trunk: at a 0.30 m box edge the ground under the trunk centre is the box
+    top while the hind feet still stand 0.30 m below it, a normal climb."""
+    ends_episode: tuple[str, ...] = FALL_CAUSES
+    """The causes (of FALL_CAUSES) that end an episode; the others are still reported (fall_causes)."""
 
-    def fallen(self, state: RobotState, ground_height: torch.Tensor) -> torch.Tensor:
-        """(N,) bool: the fall rule, for the env and for sim2sim alike (ground_height (N,) under the trunk)."""
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.ends_episode) - set(FALL_CAUSES))
+        if unknown:
+            raise ValueError(f"unknown fall cause(s) {', '.join(unknown)} (known: {', '.join(FALL_CAUSES)})")
+
+    def fall_causes(self, state: RobotState, support_height: torch.Tensor) -> torch.Tensor:
+        """(N, 3) bool, columns as FALL_CAUSES, whether or not they end an episode; support_height (N,)."""
         tilted = (state.base_euler[:, :2].abs() > self.max_tilt).any(dim=1)
-        low = state.base_pos_w[:, 2] - ground_height < self.min_base_height
-        fallen = tilted | low
-        return fallen | state.trunk_contact if self.trunk_contact else fallen
+        low = state.base_pos_w[:, 2] - support_height < self.min_base_height
+        return torch.stack([state.trunk_contact, tilted, low], dim=1)
+
+    def fallen(self, state: RobotState, support_height: torch.Tensor) -> torch.Tensor:
+        """(N,) bool: a cause that ends the episode."""
+        return self.ends(self.fall_causes(state, support_height))
+
+    def ends(self, causes: torch.Tensor) -> torch.Tensor:
+        """(N,) bool: which rows of fall_causes (N, 3) end the episode."""
+        ended = torch.zeros_like(causes[:, 0])
+        for column, cause in enumerate(FALL_CAUSES):  # column views, no index tensor: safe in a graph capture
+            if cause in self.ends_episode:
+                ended = ended | causes[:, column]
+        return ended
 
 
 @dataclass(frozen=True)

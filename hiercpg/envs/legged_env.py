@@ -17,9 +17,9 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from hiercpg.cli import warn
-from hiercpg.cpg import LEG_SIDES, inverse_kinematics
+from hiercpg.cpg import LEG_NAMES, LEG_SIDES, inverse_kinematics
 from hiercpg.delays import ObservationDelays
-from hiercpg.envs.config import EnvCfg
+from hiercpg.envs.config import FALL_CAUSES, EnvCfg
 from hiercpg.envs.kernels import RESET_NOISE_COLUMNS, reset_noise_scale, reset_pose
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.randomization import DomainRandomizer
@@ -43,6 +43,8 @@ class StepOutputs(NamedTuple):
     """(len(log_names),) episode, curriculum and simulation statistics of this step."""
     episodes_ended: torch.Tensor
     """() how many episodes ended this step: the weight of the step's Episode_* means."""
+    fall_causes: torch.Tensor
+    """(N, 3) bool: TerminationCfg.fall_causes of this step, those that do not end an episode included."""
 
 
 class LeggedEnv(VecEnv):
@@ -76,6 +78,7 @@ class LeggedEnv(VecEnv):
         self.default_joint_pos = self._nominal_joint_pos()
         self._foot_sensor_cols = foot_sensor_columns(self.sim.sensor_slice)
         self._trunk_contact_col = self.sim.sensor_slice("trunk_contact").start
+        self._foot_sites = torch.tensor([self.sim.mj_model.site(f"{leg}_foot").id for leg in LEG_NAMES], device=device)
 
         n = self.num_envs
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=device)
@@ -164,7 +167,12 @@ class LeggedEnv(VecEnv):
 
         values = out.log_values.clone()  # graph outputs are rewritten next step; the runner keeps these
         log = dict(zip(out.log_names, values.unbind(), strict=True))
-        self.extras = {"time_outs": out.time_outs.clone(), "log": log, "episodes_ended": out.episodes_ended.clone()}
+        self.extras = {
+            "time_outs": out.time_outs.clone(),
+            "log": log,
+            "episodes_ended": out.episodes_ended.clone(),
+            "fall_causes": out.fall_causes.clone(),
+        }
         if self.recorder is not None:
             self.recorder.after_step(self)
         return self._obs.clone(), out.rewards.clone(), out.dones.clone(), self.extras
@@ -182,11 +190,12 @@ class LeggedEnv(VecEnv):
         nonfinite, overflow = self.sim.invalid_worlds()
         self._overflow_seen.bitwise_or_(self.sim.overflow_bits())  # before the resets clear them
         invalid = nonfinite | overflow
-        terminated = self._check_terminations() | invalid
+        causes = self.cfg.terminations.fall_causes(self.state, self.support_height())
+        terminated = self.cfg.terminations.ends(causes) | invalid
         time_outs = self.episode_length_buf >= self.max_episode_length
         dones = terminated | time_outs
         rewards = torch.where(invalid, 0.0, self.rewards.compute(self.state))
-        finished_count, finished = self._finished_episode_stats(dones, time_outs)
+        finished_count, finished = self._finished_episode_stats(dones, time_outs, causes)
         self._reset_terrain(dones, time_outs=time_outs)
         log = {
             "Sim/nonfinite_worlds_per_step": nonfinite.sum().float(),
@@ -201,6 +210,7 @@ class LeggedEnv(VecEnv):
             tuple(log),
             torch.stack(list(log.values())),
             finished_count,
+            causes,
         )
 
     def _post_reset(self) -> RobotState:
@@ -263,8 +273,9 @@ class LeggedEnv(VecEnv):
         if bits:
             warn(f"{self.sim.describe_overflow(bits)}; the affected worlds were reset")
 
-    def _check_terminations(self) -> torch.Tensor:
-        return self.cfg.terminations.fallen(self.state, self.terrain.heights(self.state.base_pos_w[:, :2]))
+    def support_height(self) -> torch.Tensor:
+        """(N,) mean terrain height under the four feet: what the fall rule measures the trunk against."""
+        return self.terrain.heights(self.sim.site_xpos[:, self._foot_sites, :2]).mean(dim=1)
 
     def _compute_observations(self, just_reset: torch.Tensor) -> TensorDict:
         """Observation groups of self.state; just_reset (N,) restarts those envs' delay histories."""
@@ -361,8 +372,11 @@ class LeggedEnv(VecEnv):
         self.commands[:] = torch.where(column, self._sample_commands(), self.commands)
 
     def _sample_commands(self) -> torch.Tensor:
-        """Fresh uniform commands for every env (callers select the envs to update)."""
-        return self._command_low + torch.rand(self.num_envs, 3, device=self.device) * self._command_span
+        """Fresh commands for every env (callers select the envs to update): uniform, or arcsine-distributed."""
+        unit = torch.rand(self.num_envs, 3, device=self.device)
+        if self.cfg.commands.favour_range_ends:
+            unit = 0.5 - 0.5 * torch.cos(torch.pi * unit)
+        return self._command_low + unit * self._command_span
 
     def _resample_commands_due(self) -> None:
         """New commands for the envs that crossed a resampling interval."""
@@ -370,7 +384,7 @@ class LeggedEnv(VecEnv):
         self.commands[:] = torch.where(due.unsqueeze(1), self._sample_commands(), self.commands)
 
     def _finished_episode_stats(
-        self, dones: torch.Tensor, time_outs: torch.Tensor
+        self, dones: torch.Tensor, time_outs: torch.Tensor, causes: torch.Tensor
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """Count of the episodes ending now and their means (device tensors); zeroes their reward sums."""
         done = dones.float()
@@ -382,4 +396,7 @@ class LeggedEnv(VecEnv):
         timed_out = timed_out_count / denominator
         stats["Episode_Termination/time_out"] = timed_out
         stats["Episode_Termination/fall"] = 1.0 - timed_out
+        fell = done * (1.0 - time_outs.float())
+        for column, cause in enumerate(FALL_CAUSES):  # shares of the ended episodes; causes may coincide
+            stats[f"Episode_Termination/fall_{cause}"] = (fell * causes[:, column].float()).sum() / denominator
         return count, stats

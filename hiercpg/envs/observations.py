@@ -68,6 +68,11 @@ def base_ang_vel(s: RobotState) -> torch.Tensor:
     return s.base_ang_vel_b
 
 
+def heading_error(s: RobotState) -> torch.Tensor:
+    """Yaw minus the episode's target heading [rad]: what the yaw penalty reads, made visible to the policy."""
+    return s.base_euler[:, 2:3]
+
+
 def joint_pos(s: RobotState) -> torch.Tensor:
     return s.joint_pos - s.default_joint_pos
 

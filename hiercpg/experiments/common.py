@@ -12,7 +12,7 @@ import torch
 from hiercpg import committed_policy
 from hiercpg.cli import ArgumentParser, add_solver_iterations_arg, positive_int
 from hiercpg.cpg import LEG_NAMES
-from hiercpg.envs.config import InitStateCfg
+from hiercpg.envs.config import FALL_CAUSES, InitStateCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
 from hiercpg.eval import eval_env_cfg, task_policy
 from hiercpg.registry import Task
@@ -118,31 +118,61 @@ def course_env_cfg(columns: np.ndarray, base: DescendingEnvCfg) -> DescendingEnv
     return dataclasses.replace(base, terrain=terrain)
 
 
-def walk_course(
-    env: DescendingEnv, policy, duration: float, course_end: float, after_step=None
-) -> tuple[torch.Tensor, torch.Tensor]:
+@dataclasses.dataclass
+class CourseWalk:
+    """What walk_course saw of each robot (N,): the first fall cause that fired, where and when, whether or not
+    it ended the episode (the env's TerminationCfg.ends_episode says which do)."""
+
+    reached: torch.Tensor
+    """The trunk passed the course's end before the episode ended."""
+    fell: torch.Tensor
+    """A fall ended the episode before the end was reached."""
+    first_causes: torch.Tensor
+    """(N, 3) bool: the fall causes (FALL_CAUSES) of the first step at which any fired; all False if none did."""
+    first_x: torch.Tensor
+    """Trunk x at that step [m] (NaN if none fired)."""
+    first_t: torch.Tensor
+    """Time of that step [s] (NaN if none fired)."""
+    furthest_x: torch.Tensor
+    """Furthest trunk x before the episode ended or the end was reached [m]."""
+
+    def success(self, causes: tuple[str, ...] = FALL_CAUSES) -> torch.Tensor:
+        """Reached the end with none of these causes ever firing on the way (FALL_CAUSES: the full rule)."""
+        columns = [FALL_CAUSES.index(c) for c in causes]
+        return self.reached & ~self.fell & ~self.first_causes[:, columns].any(dim=1)
+
+
+def walk_course(env: DescendingEnv, policy, duration: float, course_end: float, after_step=None) -> CourseWalk:
     """Run the policy until every robot reached the course end or fell (or duration ran out).
 
-    Returns (reached, fell) per env; a robot counts once, by what happened first. after_step(step, reached,
-    fell) is called after every step (traces, frequency logs).
+    A robot counts once, by what happened first. after_step(step, reached, fell) is called after every step
+    (traces, frequency logs).
     """
-    fell = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
+    n, device = env.num_envs, env.device
+    fell = torch.zeros(n, dtype=torch.bool, device=device)
     reached = torch.zeros_like(fell)
+    first_causes = torch.zeros(n, len(FALL_CAUSES), dtype=torch.bool, device=device)
+    first_x = torch.full((n,), torch.nan, device=device)
+    first_t = torch.full_like(first_x, torch.nan)
+    furthest = env.state.base_pos_w[:, 0].clone()
     obs = env.get_observations()
     for step in range(round(duration / env.dt)):
+        x_before = env.state.base_pos_w[:, 0].clone()  # a robot whose episode ends is reset within the step
         obs, _, dones, extras = env.step(act(policy, obs))
+        finished = fell | reached
+        x_now = torch.where(dones, x_before, env.state.base_pos_w[:, 0])
+        first = extras["fall_causes"].any(dim=1) & ~first_causes.any(dim=1) & ~finished
+        first_causes |= extras["fall_causes"] & first.unsqueeze(1)
+        first_x = torch.where(first, x_now, first_x)
+        first_t = torch.where(first, (step + 1) * env.dt, first_t)
+        furthest = torch.where(finished, furthest, torch.maximum(furthest, x_now))
         fell |= dones & ~extras["time_outs"] & ~reached
         reached |= (env.state.base_pos_w[:, 0] > course_end - 0.3) & ~fell
         if after_step is not None:
             after_step(step, reached, fell)
         if bool((fell | reached).all()):
             break
-    return reached, fell
-
-
-def outcome(reached: torch.Tensor, fell: torch.Tensor) -> torch.Tensor:
-    """Success: the robot reached the end of the course and never fell on the way."""
-    return reached & ~fell
+    return CourseWalk(reached, fell, first_causes, first_x, first_t, furthest)
 
 
 def hierarchy_env(

@@ -29,7 +29,6 @@ from hiercpg.experiments.common import (
     course_env_cfg,
     descending_policy,
     experiment_parser,
-    outcome,
     parse_experiment_args,
     policy_sources,
     save_figure,
@@ -106,10 +105,10 @@ def run_terrain(
     env.set_delays(steps, columns_mask, to_spinal, ~to_spinal & (steps > 0))
     policy = descending_policy(env, source, device)
     frequency = []  # the undelayed robots' CPG frequency, for the gait period
-    reached, fell = walk_course(
+    walk = walk_course(
         env, policy, duration, course_end, lambda step, reached, fell: frequency.append(env.cpg.nu[:trials].mean())
     )
-    success = outcome(reached, fell).view(len(grid), trials).float().mean(dim=1)
+    success = walk.success().view(len(grid), trials).float().mean(dim=1)
     period = 2.0 * math.pi / torch.stack(frequency).mean().clamp(min=1e-6).item()
     rows = [
         {

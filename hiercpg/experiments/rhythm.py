@@ -27,7 +27,6 @@ from hiercpg.experiments.common import (
     course_env_cfg,
     descending_policy,
     experiment_parser,
-    outcome,
     parse_experiment_args,
     policy_sources,
     save_figure,
@@ -59,7 +58,7 @@ def run_terrain(terrain: str, source: PolicySource, vx: float, trials: int, devi
         amplitude_sum.add_(env.cpg.r.mean(dim=1) * walking)
         walking_steps.add_(walking)
 
-    reached, fell = walk_course(env, policy, duration, course_end, record)
+    walk = walk_course(env, policy, duration, course_end, record)
     steps = walking_steps.clamp(min=1.0)
     frequency, amplitude = frequency_sum / steps, amplitude_sum / steps
     summary = {
@@ -67,7 +66,7 @@ def run_terrain(terrain: str, source: PolicySource, vx: float, trials: int, devi
         "frequency_hz": round(frequency.mean().item(), 3),
         "frequency_spread_hz": round(frequency.std().item(), 3) if trials > 1 else 0.0,
         "amplitude": round(amplitude.mean().item(), 3),
-        "success": round(outcome(reached, fell).float().mean().item(), 3),
+        "success": round(walk.success().float().mean().item(), 3),
         "trials": trials,
     }
     return summary, trace.rows

@@ -5,14 +5,17 @@
         [--vx 0.5 0.9 1.5 2.0] [--trials 10] [--device D] [--json] [--out docs/experiments]
 
 Each trial starts from a different position on the flat start; success = the trunk passes the end of the
-course without a fall. The course is data: a JSON list of segments in walking order (see
-hiercpg.terrain.courses.SEGMENT_FIELDS). Writes rough_course.csv, rough_course_trace.csv (front-right and
-rear-left foot x, z: spinal output, descending output, executed, for trial 0 at the speed nearest
-0.9 m/s) and rough_course.png with the segments shaded.
+course without a fall (hiercpg.envs.config.TerminationCfg); beside it, the successes under trunk contact and
+tilt alone. The course is data: a JSON list of segments in walking order (see
+hiercpg.terrain.courses.SEGMENT_FIELDS). Writes rough_course.csv, rough_course_trials.csv (per trial: what
+ended it, where, when), rough_course_trace.csv (front-right and rear-left foot x, z: spinal output,
+descending output, executed, for trial 0 at the speed nearest 0.9 m/s) and rough_course.png with the
+segments shaded.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -20,14 +23,15 @@ import torch
 
 from hiercpg import RESOURCES_DIR
 from hiercpg.cli import UsageError, fail, positive_int, print_row, read_json
+from hiercpg.envs.config import FALL_CAUSES
 from hiercpg.envs.descending_env import DescendingEnvCfg
 from hiercpg.experiments.common import (
+    CourseWalk,
     FootTrace,
     PolicySource,
     course_env_cfg,
     descending_policy,
     experiment_parser,
-    outcome,
     parse_experiment_args,
     save_figure,
     source_env,
@@ -55,6 +59,11 @@ def load_course(path: Path, seed: int = 0) -> tuple[np.ndarray, list[tuple[str, 
     return course_from_segments(segments, CourseCfg().column_length, np.random.default_rng(seed))
 
 
+CONTACT_AND_TILT = ("trunk_contact", "tilted")
+"""The causes that end a course trial: the height test is reported, not acted on, so that one run gives the
+success under the full fall rule and, beside it, under trunk contact and tilt alone."""
+
+
 def run_speed(
     cfg: DescendingEnvCfg,
     source: PolicySource,
@@ -63,44 +72,69 @@ def run_speed(
     device: str,
     spans: list[tuple[str, float, float]],
     trace_legs: tuple[str, ...] = (),
-) -> tuple[dict, list[dict]]:
-    """Trials at one speed on the course of cfg (the source's env on a course); returns the row and (if
-    trace_legs) trial 0's foot trace.
+) -> tuple[dict, list[dict], list[dict]]:
+    """Trials at one speed on the course of cfg (the source's env on a course); returns the row, one record per
+    trial and (if trace_legs) trial 0's foot trace.
 
-    The row also says how far the trunk got (mean over trials) and in which segment most failed trials
-    stopped (the one holding their furthest x)."""
+    A trial succeeds when the trunk passes the course's end with no fall cause firing on the way (the full
+    rule); `successes_contact_tilt` counts those that passed with neither trunk contact nor tilt beyond the
+    limit, whatever the height test said. The row also says how far the trunk got (mean over trials) and
+    in which segment (index:type) most failed trials ended."""
     course_end = cfg.terrain.course_end
     duration = (course_end - cfg.terrain.courses.column_length) / vx * 1.5 + 4.0
+    cfg = dataclasses.replace(cfg, terminations=dataclasses.replace(cfg.terminations, ends_episode=CONTACT_AND_TILT))
     env = source_env(source, cfg, trials, vx, duration, device)
     policy = descending_policy(env, source, device)
     trace = FootTrace(env, 0, trace_legs) if trace_legs else None
-    furthest = env.state.base_pos_w[:, 0].clone()
 
     def record(step: int, reached: torch.Tensor, fell: torch.Tensor) -> None:
-        # A robot that fell was reset to the start in the same step: keep its furthest x from before.
-        furthest.copy_(torch.where(fell | reached, furthest, torch.maximum(furthest, env.state.base_pos_w[:, 0])))
         if trace is not None and not (fell[0] or reached[0]):
             trace.record((step + 1) * env.dt)
 
-    reached, fell = walk_course(env, policy, duration, course_end, record)
-    success = outcome(reached, fell)
-    stopped = [segment_at(spans, x) for x in furthest[~success].tolist()]
+    walk = walk_course(env, policy, duration, course_end, record)
+    records = trial_records(walk, vx, spans)
+    success = walk.success()
+    ended = [r["ended_in"] for r in records if not r["success"]]
     row = {
         "vx": vx,
         "trials": trials,
         "successes": int(success.sum()),
-        "falls": int(fell.sum()),
-        "mean_furthest_x": round(float(furthest.mean()), 2),
-        "most_failed_in": max(set(stopped), key=stopped.count) if stopped else "",
+        "successes_contact_tilt": int(walk.success(CONTACT_AND_TILT).sum()),
+        "falls": int(walk.first_causes.any(dim=1).sum()),
+        "mean_furthest_x": round(float(walk.furthest_x.mean()), 2),
+        "most_failed_in": max(set(ended), key=ended.count) if ended else "",
     }
-    return row, trace.rows if trace is not None else []
+    return row, records, trace.rows if trace is not None else []
+
+
+def trial_records(walk: CourseWalk, vx: float, spans: list[tuple[str, float, float]]) -> list[dict]:
+    """One record per trial: success under the full rule and under contact and tilt alone, what ended it (the
+    first fall causes, '' if none fired), where (x, segment index:type) and when."""
+    records = []
+    for trial in range(walk.reached.shape[0]):
+        causes = [c for c, on in zip(FALL_CAUSES, walk.first_causes[trial].tolist(), strict=True) if on]
+        x = float(walk.first_x[trial]) if causes else float(walk.furthest_x[trial])
+        records.append(
+            {
+                "vx": vx,
+                "trial": trial,
+                "success": bool(walk.success()[trial]),
+                "success_contact_tilt": bool(walk.success(CONTACT_AND_TILT)[trial]),
+                "ended_by": "+".join(causes),
+                "ended_x": round(x, 3),
+                "ended_in": segment_at(spans, x),
+                "ended_t": round(float(walk.first_t[trial]), 2) if causes else None,
+                "furthest_x": round(float(walk.furthest_x[trial]), 3),
+            }
+        )
+    return records
 
 
 def segment_at(spans: list[tuple[str, float, float]], x: float) -> str:
-    """The kind of the course segment that holds x ('start' before the first, 'end' after the last)."""
-    for kind, start, end in spans:
+    """'index:type' of the course segment that holds x ('start' before the first, 'end' after the last)."""
+    for index, (kind, start, end) in enumerate(spans):
         if start <= x < end:
-            return kind
+            return f"{index}:{kind}"
     return "start" if spans and x < spans[0][1] else "end"
 
 
@@ -159,21 +193,24 @@ def main(argv: list[str] | None = None) -> list[dict]:
         columns, spans = load_course(args.course)
         cfg = course_env_cfg(columns, args.policy.env_cfg)
         traced_vx = min(args.vx, key=lambda v: abs(v - 0.9))
-        rows, trace = [], []
+        rows, records, trace = [], [], []
         for vx in args.vx:
             legs = ("FR", "RL") if vx == traced_vx else ()
-            row, rows_trace = run_speed(cfg, args.policy, vx, args.trials, device, spans, legs)
+            row, speed_records, rows_trace = run_speed(cfg, args.policy, vx, args.trials, device, spans, legs)
             trace = rows_trace or trace
             rows.append(row)
+            records += speed_records
             print_row(
                 row,
                 args.json,
-                f"vx={vx:.2f} m/s  successes={row['successes']}/{row['trials']}  falls={row['falls']}  "
+                f"vx={vx:.2f} m/s  successes={row['successes']}/{row['trials']} "
+                f"(contact and tilt only: {row['successes_contact_tilt']})  falls={row['falls']}  "
                 f"furthest x={row['mean_furthest_x']} m  most failed in: {row['most_failed_in'] or '-'}",
             )
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
     write_csv(args.out / "rough_course.csv", rows)
+    write_csv(args.out / "rough_course_trials.csv", records)
     if trace:
         write_csv(args.out / "rough_course_trace.csv", trace)
         plot(trace, spans, ("FR", "RL"), traced_vx, args.out / "rough_course.png")

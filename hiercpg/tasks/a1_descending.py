@@ -1,20 +1,37 @@
-"""Phase 2 (Sections III-B, III-C): descending modulation over the frozen spinal policy, on curriculum terrain."""
+"""Phase 2 (Sections III-B, III-C): the descending policy (x_off, z_off of 4 legs) over the frozen spinal
+policy, on curriculum terrain of stairs up and down, platforms, gaps and uneven ground.
+
+Table I's phase-2 rewards, with what the paper leaves open chosen as follows (each choice's evidence is in
+docs/results.md):
+- offsets x_off in +-0.12 m and z_off in -0.08 .. +0.20 m, action 0 = no offset, action scale 0.5: with
+  +-0.1 m the swing foot peaks 0.17 m above the stance plane, short of an 18 cm riser plus the foot;
+- the action penalty at 0.5 dt on the unit action (at the paper's 0.001 dt the offsets stay on flat ground);
+- the height map from 0.3 m behind the trunk centre (the hind feet see the step they stand on) to 0.8 m
+  ahead (the paper's reach: 0.4 s of preview at 2 m/s), 0.05 m apart, and the heading error, so that the
+  policy can hold the course's direction over a 45 s course;
+- platform levels 0.04 m apart from 0.25 to 0.45 m (the paper's 0.30 m box lies between the fourth and the
+  fifth), 1.24 m long, on twice the envs of any other type; stairs to 0.22 m risers;
+- commands drawn towards both ends of 0.5 .. 2.0 m/s, where the failures were.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+
 from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
-from hiercpg.envs.config import ObservationCfg, RewardCfg
-from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
-from hiercpg.rl.config import TrainCfg
+from hiercpg.envs.config import CommandCfg, HeightScanCfg, ObservationCfg, RewardCfg
+from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg, OffsetCfg
+from hiercpg.rl.config import PolicyCfg, TrainCfg
 from hiercpg.tasks.a1_spinal import SPINAL_REWARDS, SPINAL_TERMS
+from hiercpg.terrain import CourseCfg, CurriculumTerrainCfg
 
 ENV_CLASS = DescendingEnv
 
 DESCENDING_REWARDS: tuple[rew.RewardTerm, ...] = (
     *(rew.RewardTerm(t.name, t.function, 0.01) if t.name == "feet_contact_forces" else t for t in SPINAL_REWARDS),
     rew.RewardTerm("feet_stumble", rew.feet_stumble, 1.0),
-    rew.RewardTerm("descending_action", rew.descending_action, 0.001),
+    rew.RewardTerm("descending_action", rew.descending_action, 0.5),
     rew.RewardTerm("feet_vertical_surface", rew.feet_vertical_surface, 1.0),
 )
 """Table I, phase 2: phase 1's terms with the contact-force weight at 0.01 dt, plus stumble, action and
@@ -22,20 +39,52 @@ vertical-surface penalties (the paper gives no weight for the last; 1 dt per foo
 
 DESCENDING_TERMS: tuple[obs.ObsTerm, ...] = (
     *SPINAL_TERMS,
+    obs.ObsTerm("heading_error", obs.heading_error, noise=0.05, group="imu"),
     obs.ObsTerm("height_map", obs.base_height_over_map, scale=5.0, noise=0.1, group="vision"),
 )
 
+OFFSETS = OffsetCfg(x_range=(-0.12, 0.12), z_range=(-0.08, 0.20), action_scale=0.5)
+SCAN = HeightScanCfg(x=tuple(round(0.05 * i - 0.3, 2) for i in range(23)))
+COURSES = CourseCfg(
+    step_height=(0.05, 0.08, 0.11, 0.13, 0.15, 0.165, 0.18, 0.19, 0.20, 0.22),
+    platform_height=(0.05, 0.12, 0.19, 0.25, 0.29, 0.33, 0.37, 0.41, 0.45, 0.50),
+    platform_columns=4,
+)
+TERRAIN = CurriculumTerrainCfg(courses=COURSES, type_shares=(1, 1, 2, 1, 1))
+
 
 def env_cfg() -> DescendingEnvCfg:
-    """Stairs up/down, platforms, gaps and uneven ground in 10 levels; commands vx in [0.5, 2.0] m/s; the
-    spinal observation plus the height map; offsets in +-0.1 m (OffsetCfg's defaults)."""
+    """16384 envs on a GPU; commands vx in [0.5, 2.0] m/s, favouring both ends."""
     return DescendingEnvCfg(
+        num_envs=16384,
+        commands=CommandCfg(favour_range_ends=True),
         observations=ObservationCfg(terms=DESCENDING_TERMS),
         rewards=RewardCfg(terms=DESCENDING_REWARDS),
+        terrain=TERRAIN,
+        height_scan=SCAN,
+        offsets=OFFSETS,
         spinal_terms=SPINAL_TERMS,
     )
 
 
 def train_cfg() -> TrainCfg:
-    """The same PPO and [512, 256, 128] networks as phase 1."""
-    return TrainCfg(experiment_name="a1_descending", max_iterations=1500, cpu_max_iterations=10, cpu_num_envs=40)
+    """The same PPO and [512, 256, 128] networks as phase 1, init std 0.5 (x scale 0.5: a quarter of each range)."""
+    return TrainCfg(
+        experiment_name="a1_descending",
+        max_iterations=1500,
+        policy=PolicyCfg(init_std=0.5),
+        cpu_max_iterations=10,
+        cpu_num_envs=40,
+    )
+
+
+def previous_recipe() -> DescendingEnvCfg:
+    """a1_descending_climb's env (the recipe before this one): no heading, the scan to 0.5 m ahead, linear
+    levels, equal type shares, uniform commands; the fall rule is today's."""
+    return dataclasses.replace(
+        env_cfg(),
+        commands=CommandCfg(),
+        observations=ObservationCfg(terms=(*SPINAL_TERMS, DESCENDING_TERMS[-1])),
+        terrain=CurriculumTerrainCfg(),
+        height_scan=HeightScanCfg(x=tuple(round(0.05 * i - 0.3, 2) for i in range(17))),
+    )

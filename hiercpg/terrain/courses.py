@@ -18,7 +18,11 @@ TERRAIN_TYPES = ("stairs_up", "stairs_down", "platforms", "gaps", "uneven")
 
 @dataclass(frozen=True)
 class CourseCfg:
-    """Geometry of the courses and how each type's difficulty scales from level 0 to the top level."""
+    """Geometry of the courses and how each type's difficulty scales from level 0 to the top level.
+
+    A difficulty tuple holds a type's size at evenly spaced difficulties from 0 to 1, linear in between:
+    two values are a linear ramp, one value per level gives each level its own size.
+    """
 
     column_length: float = 0.31
     """x extent of one box column = the stair step width [m]."""
@@ -31,24 +35,27 @@ class CourseCfg:
     landing_columns: int = 4
     """Flat columns between two flights (4 x 0.31 = 1.24 m, the paper course's landing): over half of
     a stairs course is steps, where one flight and a plateau gave the steps ~3 % of the samples."""
-    step_height: tuple[float, float] = (0.05, 0.18)
-    """Stair riser height from level 0 to the top level [m]."""
-    platform_height: tuple[float, float] = (0.05, 0.50)
+    step_height: tuple[float, ...] = (0.05, 0.18)
+    """Stair riser height [m]."""
+    platform_height: tuple[float, ...] = (0.05, 0.50)
     """Height of the high obstacles [m]."""
     platform_columns: int = 3
     """Obstacle length in columns (3 x 0.31 = 0.93 m)."""
     platform_spacing_columns: int = 8
     """Flat columns between two obstacles."""
-    gap_width: tuple[float, float] = (0.05, 0.50)
+    gap_width: tuple[float, ...] = (0.05, 0.50)
     """Gap width [m]."""
     gap_spacing_columns: int = 4
     """Columns of ground between two gaps (4 x 0.31 = 1.24 m)."""
-    uneven_amplitude: tuple[float, float] = (0.02, 0.10)
+    uneven_amplitude: tuple[float, ...] = (0.02, 0.10)
     """Random heights of the uneven ground are uniform in +-amplitude [m]."""
 
 
-def _lerp(bounds: tuple[float, float], difficulty: float) -> float:
-    return bounds[0] + (bounds[1] - bounds[0]) * difficulty
+def _lerp(sizes: tuple[float, ...], difficulty: float) -> float:
+    """The size at a difficulty in [0, 1] of sizes given at evenly spaced difficulties (CourseCfg)."""
+    if len(sizes) < 2:
+        raise ValueError(f"a difficulty range needs at least two sizes (got {sizes})")
+    return float(np.interp(difficulty, np.linspace(0.0, 1.0, len(sizes)), sizes))
 
 
 def make_course(kind: str, difficulty: float, cfg: CourseCfg, rng: np.random.Generator) -> np.ndarray:

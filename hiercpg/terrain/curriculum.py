@@ -36,6 +36,9 @@ class CurriculumTerrainCfg:
     """Random courses per (type, level) (they differ for uneven ground)."""
     max_init_level: int = 4
     """Envs start on levels 0 .. max_init_level."""
+    type_shares: tuple[int, ...] = (1, 1, 1, 1, 1)
+    """Envs per terrain type (TERRAIN_TYPES order), in whole shares: (1, 1, 2, 1, 1) puts a third of the
+    envs on platforms."""
     window_columns: int = 7
     """Columns placed around each robot (from window_behind metres behind the trunk: at least 0.86 m ahead).
     Every box is a broadphase pair with each robot geom at every substep, touched or not; the robots touch
@@ -80,7 +83,8 @@ class CurriculumTerrain:
         self.bank = torch.from_numpy(bank).to(device)  # (types, levels, variants, C, 3)
         self._bank_flat = self.bank.flatten(0, 2).contiguous()  # (types * levels * variants, C, 3)
         num_types, num_levels, num_variants = bank.shape[:3]
-        self.types = torch.arange(num_envs, device=device) % num_types
+        pattern = self._type_pattern(num_types)
+        self.types = pattern[torch.arange(num_envs, device=device) % pattern.numel()]
         self.levels = torch.randint(0, min(cfg.max_init_level, num_levels - 1) + 1, (num_envs,), device=device)
         self.variants = torch.randint(0, num_variants, (num_envs,), device=device)
         self.course_ids = torch.zeros(num_envs, dtype=torch.int32, device=device)
@@ -93,6 +97,14 @@ class CurriculumTerrain:
         self.env_origins_w[:, 0] = 0.5
         self._box_ids: torch.Tensor | None = None
         self._geom_xpos: torch.Tensor | None = None
+
+    def _type_pattern(self, num_types: int) -> torch.Tensor:
+        """Each type's index repeated by its share: env i is on type pattern[i % len(pattern)]."""
+        shares = self.cfg.type_shares if num_types == len(TERRAIN_TYPES) else (1,) * num_types  # fixed course: 1
+        if len(shares) != num_types or min(shares) < 0 or sum(shares) < 1:
+            raise ValueError(f"type_shares needs {num_types} whole shares >= 0, not all 0 (got {shares})")
+        types = torch.arange(num_types, device=self.device)
+        return torch.repeat_interleave(types, torch.tensor(shares, device=self.device))
 
     # --------------------------------------------------------------------------------- model
     def add_to_spec(self, spec: mujoco.MjSpec) -> None:
@@ -212,14 +224,25 @@ class CurriculumTerrain:
         return f"{TERRAIN_TYPES[int(self.types[env])]} L{int(self.levels[env])}"
 
     def log(self) -> dict[str, torch.Tensor]:
-        """Mean level per type (device tensors)."""
-        levels = self.levels.float()
-        stats = {}
+        """Mean level and share on the top three rows, per type and overall (device tensors). Under legged_gym's
+        rule a mastered type settles near mean level 6.0 with ~49 % on the top three rows of ten."""
         if self.cfg.fixed_course:
-            return stats
+            return {}
+        levels = self.levels.float()
+        top = (self.levels >= self.cfg.num_levels - 3).float()
+        stats = {}
         for t, name in enumerate(TERRAIN_TYPES):
             on_type = (self.types == t).float()
-            stats[f"Curriculum/level_{name}"] = (levels * on_type).sum() / on_type.sum().clamp(min=1.0)
-        top_rows = (self.levels >= self.cfg.num_levels - 3).float().mean()
-        stats["Curriculum/share_top3_rows"] = top_rows
+            count = on_type.sum().clamp(min=1.0)
+            stats[f"Curriculum/level_{name}"] = (levels * on_type).sum() / count
+            stats[f"Curriculum/top3_{name}"] = (top * on_type).sum() / count
+        stats["Curriculum/share_top3_rows"] = top.mean()
         return stats
+
+    def level_histogram(self) -> dict[str, list[int]]:
+        """Envs on each level (0 .. num_levels - 1), per terrain type present (one host sync)."""
+        if self.cfg.fixed_course:
+            return {}
+        counts = torch.zeros(len(TERRAIN_TYPES), self.cfg.num_levels, dtype=torch.long, device=self.device)
+        counts.index_put_((self.types, self.levels), torch.ones_like(self.levels), accumulate=True)
+        return {name: row for name, row in zip(TERRAIN_TYPES, counts.tolist(), strict=True) if sum(row)}

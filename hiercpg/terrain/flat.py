@@ -76,6 +76,10 @@ class FlatTerrain:
     def log(self) -> dict[str, torch.Tensor]:
         return {}
 
+    def level_histogram(self) -> dict[str, list[int]]:
+        """No curriculum levels on flat ground."""
+        return {}
+
     def describe(self, env: int) -> str:
         """A short label of one env's terrain (videos): none on flat ground."""
         return ""
