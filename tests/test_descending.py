@@ -65,12 +65,12 @@ def test_actions_drive_the_offsets_and_the_spinal_actor_drives_the_cpg(spinal_fi
 
 def test_height_map_matches_the_terrain_in_front_of_the_robot(spinal_file: Path, cpu_device: str) -> None:
     env = DescendingEnv(descending_cfg(spinal_file), cpu_device)
-    env.sim.qpos[:, 0] = 1.0  # stairs start at 1.24 m: the scan (x = 1.0 .. 1.8) sees flat, then risers
+    env.sim.qpos[:, 0] = 1.0  # stairs start at 1.24 m: the scan (x = 0.7 .. 1.8) sees flat, then risers
     env.sim.qpos[:, 3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
-    heights = env._height_map().view(5, 17, 11)
+    heights = env._height_map().view(5, 23, 11)
     stairs_up = env.terrain.types == 0
     row = heights[stairs_up][0, :, 5]
-    assert torch.allclose(row[:5], torch.zeros(5))  # x = 1.00 .. 1.20: start zone
+    assert torch.allclose(row[:11], torch.zeros(11))  # x = 0.70 .. 1.20: start zone
     assert (torch.diff(row) >= -1e-6).all() and row[-1] > 0  # climbing
 
 
