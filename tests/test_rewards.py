@@ -116,7 +116,7 @@ def test_the_fall_rule_on_hand_made_states() -> None:
     # the trunk 0.10 m above its top; 5: standing on flat ground.
     state = make_state(
         6,
-        base_pos_w=torch.tensor([[8.6, 0, 0.44], [0, 0, 0.12], [0, 0, 0.08], [8.6, 0, 0.36], [9, 0, 0.40], [0, 0, 0.3]]),
+        base_pos_w=torch.tensor([[8.6, 0, 0.44], [0, 0, 0.12], [0, 0, 0.08], [8.6, 0, 0.36], [9, 0, 0.4], [0, 0, 0.3]]),
         base_euler=torch.tensor([[0.0, -0.4, 0], [1.57, 0, 0], [0, 0, 0], [0, -0.3, 0], [0, 0, 0], [0, 0, 0]]),
         trunk_contact=torch.tensor([False] * 3 + [True] + [False] * 2),
     )
