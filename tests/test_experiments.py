@@ -163,6 +163,7 @@ def test_rough_course_command_writes_its_table_trace_and_figure(
     trials = (tmp_path / "out" / "rough_course_trials.csv").read_text().splitlines()
     assert trials[0].startswith("vx,trial,success,success_contact_tilt,ended_by,ended_x,ended_in") and len(trials) == 3
     assert {p.name for p in (tmp_path / "out").iterdir()} == {
+        "config.json",
         "rough_course.csv",
         "rough_course_trials.csv",
         "rough_course_trace.csv",
@@ -326,17 +327,22 @@ def test_every_shipped_course_file_loads_with_its_obstacles() -> None:
 
 def test_experiments_write_into_a_fresh_run_folder_unless_told(tmp_path: Path, monkeypatch) -> None:
     import hiercpg
-    from hiercpg.experiments.common import experiment_parser, parse_experiment_args
+    from hiercpg.experiments.common import experiment_parser, parse_experiment_args, write_run_record
 
     monkeypatch.setattr(hiercpg, "LOGS_DIR", tmp_path / "logs")
     parser = experiment_parser("test", None)
     first = parse_experiment_args(parser, [], "rough_course")
     second = parse_experiment_args(parser, [], "rough_course")
     assert first.out.parent == tmp_path / "logs" / "experiments" / "rough_course" and first.out != second.out
-    assert first.policy.checkpoint.endswith("resources/policies/a1_descending.pt")
-    told = parse_experiment_args(parser, ["--out", str(tmp_path / "mine"), "--task", "a1_descending_climb"], "x")
-    assert told.out == tmp_path / "mine" and told.policy.checkpoint.endswith("a1_descending_climb.pt")
-    assert told.policy.task.name == "a1_descending_climb" and told.policy.env_cfg.offsets.z_range == (-0.08, 0.20)
+    assert first.policy.checkpoint.endswith("resources/policies/a1_descending_climb.pt")  # the best committed
+    told = parse_experiment_args(parser, ["--out", str(tmp_path / "mine"), "--task", "a1_descending"], "x")
+    assert told.out == tmp_path / "mine" and told.policy.checkpoint.endswith("resources/policies/a1_descending.pt")
+    assert told.policy.task.name == "a1_descending" and told.policy.env_cfg.offsets.z_range == (-0.08, 0.20)
+    assert not (tmp_path / "mine").exists()  # nothing written before the results
+    write_run_record(told)
+    record = json.loads((tmp_path / "mine" / "config.json").read_text())  # what ran, beside the CSVs
+    assert record["task"] == "a1_descending" and record["policy"] == told.policy.checkpoint
+    assert record["spinal_policy"].endswith("a1_spinal.pt") and record["flags"]["seed"] == 0
     engine = ["--nconmax", "80", "--njmax", "256", "--solver_iterations", "2"]
     raised = parse_experiment_args(parser, ["--out", str(tmp_path / "b"), *engine], "x")
     sim = raised.policy.env_cfg.sim

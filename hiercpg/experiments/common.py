@@ -19,11 +19,16 @@ from hiercpg.registry import Task
 from hiercpg.rl.policy import act
 from hiercpg.terrain import CurriculumTerrainCfg
 
+DEFAULT_TASK = "a1_descending_climb"
+"""The hierarchical task whose committed policy is the best one today (docs/experiments.md)."""
+
 
 def experiment_parser(prog: str, description: str | None) -> ArgumentParser:
     """The flags every experiment takes: the descending policy, its spinal actor, device, --json, --out."""
     parser = ArgumentParser(prog=prog, description=description)
-    parser.add_argument("--task", default="a1_descending", help="the hierarchical task the policy was trained on")
+    parser.add_argument(
+        "--task", default=DEFAULT_TASK, help=f"the hierarchical task of the policy (default: {DEFAULT_TASK})"
+    )
     parser.add_argument(
         "--checkpoint",
         help="the descending policy, checkpoint or actor file (default: the task's committed one)",
@@ -67,7 +72,35 @@ def parse_experiment_args(parser: ArgumentParser, argv: list[str] | None, experi
     args.policy = policy_source(args, args.task, args.checkpoint, args.spinal_checkpoint)
     torch.manual_seed(args.seed)
     args.out = args.out if args.out is not None else new_run_dir(LOGS_DIR / "experiments" / experiment)
+    args.experiment = experiment
+    spinal = args.policy.spinal_checkpoint or args.policy.env_cfg.spinal_checkpoint
+    print(
+        f"hiercpg: {experiment}: task={args.policy.task.name} policy={args.policy.checkpoint} spinal={spinal} "
+        f"seed={args.seed} out={args.out}",
+        file=sys.stderr,
+        flush=True,
+    )
     return args
+
+
+def write_run_record(args) -> None:
+    """config.json in the output folder, beside the CSVs: the task, policy files, flags and env config that ran."""
+    import json
+
+    from hiercpg.rl.runner import config_to_jsonable
+
+    source = args.policy
+    flags = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items() if k != "policy"}
+    record = {
+        "experiment": args.experiment,
+        "task": source.task.name,
+        "policy": source.checkpoint,
+        "spinal_policy": source.spinal_checkpoint or source.env_cfg.spinal_checkpoint,
+        "flags": flags,
+        "env": config_to_jsonable(source.env_cfg),
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "config.json").write_text(json.dumps(record, indent=2))
 
 
 def policy_source(args, task_name: str, checkpoint: str | None, spinal_checkpoint: str | None) -> PolicySource:

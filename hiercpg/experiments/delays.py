@@ -35,6 +35,7 @@ from hiercpg.experiments.common import (
     source_env,
     walk_course,
     write_csv,
+    write_run_record,
 )
 from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.terrain.courses import CourseCfg, course_from_segments
@@ -216,6 +217,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                     )
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
+    write_run_record(args)
     write_csv(args.out / "delays.csv", rows)
     delayed = {name: [r for r in rows if r["source"] == name and r["policy"] != "none"] for name in sources}
     plot(delayed["policy"], args.delays_ms, args.out / "delays.png")

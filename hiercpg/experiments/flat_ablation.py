@@ -28,6 +28,7 @@ from hiercpg.experiments.common import (
     save_figure,
     source_env,
     write_csv,
+    write_run_record,
 )
 from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.rl.policy import act
@@ -137,6 +138,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
             )
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
+    write_run_record(args)
     write_csv(args.out / "flat_ablation.csv", rows)
     write_csv(args.out / "flat_ablation_trace.csv", foot)
     plot(velocities, foot, foot_vx, args.out / "flat_ablation.png")

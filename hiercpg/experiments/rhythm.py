@@ -33,6 +33,7 @@ from hiercpg.experiments.common import (
     source_env,
     walk_course,
     write_csv,
+    write_run_record,
 )
 from hiercpg.experiments.delays import TERRAINS, course
 from hiercpg.rl.checkpoints import CheckpointError
@@ -120,6 +121,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 )
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
+    write_run_record(args)
     write_csv(args.out / "rhythm.csv", rows)
     if trace_rows:  # empty only if every robot 0 fell on its first step
         write_csv(args.out / "rhythm_trace.csv", trace_rows)

@@ -37,6 +37,7 @@ from hiercpg.experiments.common import (
     source_env,
     walk_course,
     write_csv,
+    write_run_record,
 )
 from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.terrain.courses import CourseCfg, course_from_segments
@@ -209,6 +210,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
             )
     except (UsageError, CheckpointError, ValueError) as error:
         fail(str(error))
+    write_run_record(args)
     write_csv(args.out / "rough_course.csv", rows)
     write_csv(args.out / "rough_course_trials.csv", records)
     if trace:
