@@ -7,6 +7,7 @@ import dataclasses
 import pytest
 import torch
 
+from hiercpg import RESOURCES_DIR
 from hiercpg.registry import get_task, task_names
 
 
@@ -38,7 +39,16 @@ def test_a_task_in_one_file_plus_one_register_line(cpu_device: str) -> None:
     assert weights["linear_velocity"] == pytest.approx(5.0 * env.dt)
 
 
-@pytest.mark.parametrize("name", ["a1_spinal", "a1_descending", "a1_descending_climb"])
+COMMITTED = sorted(p.stem for p in (RESOURCES_DIR / "policies").glob("*.pt"))
+
+
+def test_resources_hold_one_policy_file_per_task_and_nothing_else() -> None:
+    assert set(COMMITTED) <= set(task_names())  # each file is resources/policies/<registered task>.pt
+    assert {"a1_spinal", "a1_descending_climb"} <= set(COMMITTED)
+    assert [p.name for p in (RESOURCES_DIR / "policies").iterdir() if p.suffix != ".pt"] == []
+
+
+@pytest.mark.parametrize("name", COMMITTED)
 def test_every_committed_policy_loads_into_its_tasks_env(name: str, cpu_device: str) -> None:
     from hiercpg import committed_policy
     from hiercpg.eval import task_policy

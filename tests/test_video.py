@@ -124,7 +124,7 @@ def test_play_walks_a_course_file_and_refuses_course_and_terrain_for_a_flat_task
         return subprocess.run([*command, *args], capture_output=True, text=True, cwd=ROOT_DIR, timeout=600)
 
     course = str(ROOT_DIR / "resources" / "courses" / "paper_course.json")
-    walked = play("--task", "a1_descending", "--course", course)
+    walked = play("--task", "a1_descending_climb", "--course", course)
     assert walked.returncode == 0, walked.stderr[-2000:]
     assert "play: done: 2 robots" in walked.stdout
     flat = play("--task", "a1_spinal", "--course", course)
