@@ -16,15 +16,15 @@ import time
 from pathlib import Path
 
 from hiercpg import LOGS_DIR, committed_policy
-from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, fail
-from hiercpg.rl.checkpoints import CheckpointError, checkpoint_from_flags
+from hiercpg.cli import ArgumentParser, UsageError, add_legged_gym_args, one_line_errors, positive_float
+from hiercpg.rl.checkpoints import checkpoint_from_flags
 
 
 def main(argv: list[str] | None = None) -> dict:
     """Play the policy; returns the final statistics."""
     parser = ArgumentParser(prog="play.py", description=__doc__)
     add_legged_gym_args(parser, training=False)
-    parser.add_argument("--duration", type=float, default=10.0, help="seconds to run")
+    parser.add_argument("--duration", type=positive_float, default=10.0, help="seconds to run")
     parser.add_argument("--vx", type=float, default=1.0, help="commanded forward speed [m/s]")
     parser.add_argument("--export", action="store_true", help="also export the controller (see hiercpg.export)")
     parser.add_argument(
@@ -47,10 +47,8 @@ def main(argv: list[str] | None = None) -> dict:
     )
     parser.set_defaults(num_envs=16)
     args = parser.parse_args(argv)
-    try:
+    with one_line_errors():
         return _play(args)
-    except (UsageError, CheckpointError, ValueError) as error:
-        fail(str(error))
 
 
 def resolve_policy_path(task: str, load_run: str | None, checkpoint: str | None) -> Path:

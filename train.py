@@ -19,13 +19,12 @@ from hiercpg.cli import (  # noqa: E402
     UsageError,
     add_legged_gym_args,
     add_solver_iterations_arg,
-    fail,
     nonnegative_float,
+    one_line_errors,
     positive_int,
 )
 from hiercpg.delays import SENSOR_GROUPS, TRAINING_DELAY_GROUPS, randomised_delay  # noqa: E402
 from hiercpg.rl.checkpoints import (  # noqa: E402
-    CheckpointError,
     check_compatible,
     check_contract,
     checkpoint_from_flags,
@@ -124,10 +123,8 @@ def main(argv: list[str] | None = None) -> Path | None:
     parser.add_argument("--log_root", default=str(LOGS_DIR), help="folder that holds <experiment>/<run>/")
     args = parser.parse_args(argv)
     started = LAUNCHED
-    try:
+    with one_line_errors():
         return _train(args, started)
-    except (UsageError, CheckpointError, ValueError) as error:
-        fail(str(error))
 
 
 def _train(args: argparse.Namespace, started: float) -> Path | None:

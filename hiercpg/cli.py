@@ -6,9 +6,11 @@ Bad input ends with one line on stderr and exit code 2, before anything is writt
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import NoReturn
 
@@ -35,6 +37,19 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         fail(f"{self.prog}: {message}")
+
+
+@contextlib.contextmanager
+def one_line_errors() -> Iterator[None]:
+    """Every tool's body: bad input (UsageError, ValueError and its CheckpointError) as one `error:` line and
+    exit code 2; Ctrl-C, start-up included, as one line and exit code 130."""
+    try:
+        yield
+    except (UsageError, ValueError) as error:
+        fail(str(error))
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr, flush=True)
+        raise SystemExit(130) from None
 
 
 def warn(message: str) -> None:
@@ -67,6 +82,14 @@ def nonnegative_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
     if not math.isfinite(value) or value < 0:
         raise argparse.ArgumentTypeError(f"must be a finite number of 0 or more (got {text})")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    value = nonnegative_float(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number above 0 (got {text})")
     return value
 
 

@@ -18,9 +18,16 @@ import functools
 import torch
 
 from hiercpg import committed_policy
-from hiercpg.cli import ArgumentParser, UsageError, add_solver_iterations_arg, fail, positive_int, print_row
+from hiercpg.cli import (
+    ArgumentParser,
+    add_solver_iterations_arg,
+    fail,
+    one_line_errors,
+    positive_float,
+    positive_int,
+    print_row,
+)
 from hiercpg.envs.config import CommandCfg, EnvCfg
-from hiercpg.rl.checkpoints import CheckpointError
 
 
 def eval_env_cfg(base: EnvCfg, num_envs: int, vx: float, duration: float) -> EnvCfg:
@@ -76,7 +83,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--task", default="a1_spinal", help="registered task name")
     parser.add_argument("--checkpoint", help="training checkpoint or exported actor (default: the committed policy)")
     parser.add_argument("--num_envs", type=positive_int, default=100, help="robots per speed")
-    parser.add_argument("--duration", type=float, default=20.0, help="seconds per speed")
+    parser.add_argument("--duration", type=positive_float, default=20.0, help="seconds per speed")
     parser.add_argument("--warmup", type=float, default=2.0, help="seconds before velocity is measured")
     parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0], help="commanded speeds [m/s]")
     parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
@@ -86,10 +93,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = parser.parse_args(argv)
     if not 0 <= args.warmup < args.duration:
         fail(f"--warmup ({args.warmup}) must be in [0, --duration ({args.duration}))")
-    try:
+    with one_line_errors():
         return _evaluate(args)
-    except (UsageError, CheckpointError, ValueError) as error:
-        fail(str(error))
 
 
 def _evaluate(args) -> list[dict]:

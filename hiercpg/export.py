@@ -25,9 +25,9 @@ from pathlib import Path
 
 import torch
 
-from hiercpg.cli import ArgumentParser, UsageError, fail
+from hiercpg.cli import ArgumentParser, UsageError, one_line_errors
 from hiercpg.controller import ControllerSpec, CpgController, ObservationEntry, write_metadata
-from hiercpg.rl.checkpoints import CheckpointError, critic_state, load_tensors, save_atomic
+from hiercpg.rl.checkpoints import critic_state, load_tensors, save_atomic
 
 
 def main(argv: list[str] | None = None) -> Path:
@@ -40,11 +40,9 @@ def main(argv: list[str] | None = None) -> Path:
     parser.add_argument("--actor_out", type=Path, help="also write the actor-only .pt file here")
     parser.add_argument("--critic_out", type=Path, help="also write the training checkpoint's critic here")
     args = parser.parse_args(argv)
-    try:
+    with one_line_errors():
         path = Path(args.checkpoint)
         return export(args.task, path, args.out_dir, args.actor_out, args.spinal_checkpoint, args.critic_out)
-    except (UsageError, CheckpointError, ValueError) as error:
-        fail(str(error))
 
 
 def export(

@@ -24,7 +24,7 @@ import warp as wp
 from tensordict import TensorDict
 
 from hiercpg import A1_XML
-from hiercpg.cli import ArgumentParser, UsageError, fail, first_line, positive_int, print_row
+from hiercpg.cli import ArgumentParser, fail, first_line, one_line_errors, positive_float, positive_int, print_row
 from hiercpg.controller import ControllerSpec, CpgController, read_metadata
 from hiercpg.cpg import JOINT_NAMES, LEG_NAMES
 from hiercpg.envs.observations import ObservationLayout
@@ -249,7 +249,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser = ArgumentParser(prog="python -m hiercpg.sim2sim", description=__doc__)
     parser.add_argument("--policy", required=True, type=Path, help="export folder written by hiercpg.export")
     parser.add_argument("--model", type=Path, default=A1_XML, help="A1 MJCF with Unitree joint names")
-    parser.add_argument("--duration", type=float, default=10.0, help="seconds per trial")
+    parser.add_argument("--duration", type=positive_float, default=10.0, help="seconds per trial")
     parser.add_argument("--warmup", type=float, default=2.0, help="seconds before velocity is measured")
     parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0], help="commanded speeds [m/s]")
     parser.add_argument("--trials", type=positive_int, default=1, help="episodes per speed")
@@ -265,11 +265,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = parser.parse_args(argv)
     if not 0 <= args.warmup < args.duration:
         fail(f"--warmup ({args.warmup}) must be in [0, --duration ({args.duration}))")
-    try:
+    with one_line_errors():
         controller, spec = load_controller(args.policy)
         robots = {name: MujocoA1(args.model, spec.physics_dt, PRESETS[name]) for name in args.perturb}
-    except (UsageError, CheckpointError, ValueError) as error:
-        fail(str(error))
     rows = []
     for name, robot in robots.items():
         for index, vx in enumerate(args.vx):

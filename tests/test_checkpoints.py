@@ -48,7 +48,15 @@ def test_missing_and_foreign_files(tmp_path: Path) -> None:
 def test_atomic_save_leaves_no_partial_file(tmp_path: Path) -> None:
     save_atomic({"actor_state_dict": {"mlp.0.weight": torch.zeros(3, 5)}}, tmp_path / "model_0.pt")
     assert sorted(os.listdir(tmp_path)) == ["model_0.pt"]
+    (tmp_path / "config.json").write_text("{}")  # a checkpoint gets the permissions any new file gets
+    assert os.stat(tmp_path / "model_0.pt").st_mode & 0o777 == os.stat(tmp_path / "config.json").st_mode & 0o777
     assert load_safe(tmp_path / "model_0.pt")["actor_state_dict"]["mlp.0.weight"].shape == (3, 5)
+
+
+def test_an_exported_torchscript_controller_is_named_as_such(tmp_path: Path) -> None:
+    torch.jit.save(torch.jit.script(torch.nn.Linear(2, 2)), tmp_path / "controller.pt")
+    with pytest.raises(CheckpointError, match="is an exported TorchScript controller"):
+        load_safe(tmp_path / "controller.pt")
 
 
 def test_compatibility_checks_task_and_sizes() -> None:

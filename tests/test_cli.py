@@ -32,3 +32,31 @@ def test_json_rows_are_strict_json_with_null_for_what_was_not_measured() -> None
 
     line = json_line({"vx": 1.5, "mean_vx": float("nan"), "falls": 2})
     assert json.loads(line) == {"vx": 1.5, "mean_vx": None, "falls": 2} and "NaN" not in line
+
+
+@pytest.mark.parametrize(
+    ("raised", "code", "line"),
+    [
+        (ValueError("bad course"), 2, "error: bad course"),
+        (KeyboardInterrupt(), 130, "interrupted"),
+    ],
+)
+def test_every_tool_body_ends_bad_input_and_ctrl_c_with_one_line(capsys, raised, code, line) -> None:
+    from hiercpg.cli import one_line_errors
+
+    with pytest.raises(SystemExit) as exit_info, one_line_errors():
+        raise raised
+    err = capsys.readouterr().err
+    assert exit_info.value.code == code and err == line + "\n"
+
+
+def test_durations_must_be_positive(capsys) -> None:
+    from hiercpg.cli import positive_float
+
+    parser = ArgumentParser(prog="play.py")
+    parser.add_argument("--duration", type=positive_float, default=10.0)
+    assert parser.parse_args(["--duration", "0.5"]).duration == 0.5
+    for bad in ("-5", "0", "nan"):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["--duration", bad])
+        assert "--duration" in capsys.readouterr().err

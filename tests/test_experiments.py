@@ -91,6 +91,8 @@ def test_success_needs_the_end_and_no_fall_cause_on_the_way() -> None:
         ('[{"type": "box", "height": 0.2, "length": 1, "hieght": 0.3}]', "unknown key(s) 'hieght'"),
         ('[{"type": "gap", "widht": 0.2}]', "unknown key(s) 'widht'; a gap segment takes width"),
         ('[{"type": "stairs_up", "step_height": 0.1, "step_width": 0.1, "steps": 3}]', "at least 0.155 m"),
+        ('[{"type": "stairs_up", "step_height": true, "step_width": 0.31, "steps": 3}]', "needs numeric step_height"),
+        ('[{"type": "stairs_up", "step_height": 0.1, "step_width": 0.31, "steps": 2.5}]', "steps must be a whole"),
     ],
 )
 def test_bad_course_files_are_one_line_errors(tmp_path: Path, content: str, message: str) -> None:

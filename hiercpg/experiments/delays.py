@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hiercpg.cli import UsageError, fail, positive_int, print_row
+from hiercpg.cli import fail, one_line_errors, positive_int, print_row
 from hiercpg.delays import delay_columns
 from hiercpg.experiments.common import (
     PolicySource,
@@ -37,7 +37,6 @@ from hiercpg.experiments.common import (
     write_csv,
     write_run_record,
 )
-from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.terrain.courses import CourseCfg, course_from_segments
 
 START = [{"type": "flat", "length": 2.0}]
@@ -199,7 +198,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     from hiercpg.sim import resolve_device
 
     rows = []
-    try:
+    with one_line_errors():
         device = resolve_device(args.device)
         steps = [d // 10 for d in args.delays_ms]
         for terrain in args.terrains:
@@ -215,8 +214,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
                         f"{name:8s} {terrain:14s} {row['policy']:10s} {row['group']:7s} {row['delay_ms']:4d} ms "
                         f"({row['delay_gait_share']:.0%} of {period:.2f} s)  success {row['success']:.1f}",
                     )
-    except (UsageError, CheckpointError, ValueError) as error:
-        fail(str(error))
     write_run_record(args)
     write_csv(args.out / "delays.csv", rows)
     delayed = {name: [r for r in rows if r["source"] == name and r["policy"] != "none"] for name in sources}

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from hiercpg.cli import UsageError, fail, positive_int, print_row
+from hiercpg.cli import one_line_errors, positive_int, print_row
 from hiercpg.experiments.common import (
     FootTrace,
     PolicySource,
@@ -30,7 +30,6 @@ from hiercpg.experiments.common import (
     write_csv,
     write_run_record,
 )
-from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.rl.policy import act
 from hiercpg.terrain import FlatTerrainCfg
 
@@ -121,7 +120,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = parse_experiment_args(parser, argv, "flat_ablation")
     from hiercpg.sim import resolve_device
 
-    try:
+    with one_line_errors():
         device = resolve_device(args.device)
         foot_vx = min(args.vx, key=lambda v: abs(v - 1.0))
         rows, velocities, foot = [], {}, []
@@ -136,8 +135,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 f"change={row['change']:+.3f} m/s  falls={row['falls']}/{row['num_envs']} (before/while/after off: "
                 f"{row['falls_before_off']}/{row['falls_while_off']}/{row['falls_after_on']})",
             )
-    except (UsageError, CheckpointError, ValueError) as error:
-        fail(str(error))
     write_run_record(args)
     write_csv(args.out / "flat_ablation.csv", rows)
     write_csv(args.out / "flat_ablation_trace.csv", foot)

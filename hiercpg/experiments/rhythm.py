@@ -19,7 +19,7 @@ from pathlib import Path
 
 import torch
 
-from hiercpg.cli import UsageError, fail, positive_int, print_row
+from hiercpg.cli import one_line_errors, positive_int, print_row
 from hiercpg.experiments.common import (
     FootTrace,
     PolicySource,
@@ -36,7 +36,6 @@ from hiercpg.experiments.common import (
     write_run_record,
 )
 from hiercpg.experiments.delays import TERRAINS, course
-from hiercpg.rl.checkpoints import CheckpointError
 
 
 def run_terrain(terrain: str, source: PolicySource, vx: float, trials: int, device: str) -> tuple[dict, list[dict]]:
@@ -104,7 +103,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     from hiercpg.sim import resolve_device
 
     rows, trace_rows = [], []
-    try:
+    with one_line_errors():
         device = resolve_device(args.device)
         for terrain in args.terrains:
             for name, source in sources.items():
@@ -119,8 +118,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
                     f"{name:8s} {terrain:14s} CPG {row['frequency_hz']:.2f} Hz (+-{row['frequency_spread_hz']:.2f}), "
                     f"r {row['amplitude']:.2f}, success share {row['success']:.1f} ({args.trials} robots)",
                 )
-    except (UsageError, CheckpointError, ValueError) as error:
-        fail(str(error))
     write_run_record(args)
     write_csv(args.out / "rhythm.csv", rows)
     if trace_rows:  # empty only if every robot 0 fell on its first step

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from hiercpg import RESOURCES_DIR
-from hiercpg.cli import UsageError, fail, positive_int, print_row, read_json
+from hiercpg.cli import UsageError, one_line_errors, positive_int, print_row, read_json
 from hiercpg.envs.config import FALL_CAUSES
 from hiercpg.envs.descending_env import DescendingEnvCfg
 from hiercpg.experiments.common import (
@@ -39,7 +39,6 @@ from hiercpg.experiments.common import (
     write_csv,
     write_run_record,
 )
-from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.terrain.courses import CourseCfg, course_from_segments
 
 DEFAULT_COURSE = RESOURCES_DIR / "courses" / "paper_course.json"
@@ -189,7 +188,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = parse_experiment_args(parser, argv, "rough_course")
     from hiercpg.sim import resolve_device
 
-    try:
+    with one_line_errors():
         device = resolve_device(args.device)
         columns, spans = load_course(args.course)
         cfg = course_env_cfg(columns, args.policy.env_cfg)
@@ -208,8 +207,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 f"(contact and tilt only: {row['successes_contact_tilt']})  falls={row['falls']}  "
                 f"furthest x={row['mean_furthest_x']} m  most failed in: {row['most_failed_in'] or '-'}",
             )
-    except (UsageError, CheckpointError, ValueError) as error:
-        fail(str(error))
     write_run_record(args)
     write_csv(args.out / "rough_course.csv", rows)
     write_csv(args.out / "rough_course_trials.csv", records)

@@ -18,12 +18,16 @@ class CheckpointError(ValueError):
 
 
 def save_atomic(obj: dict, path: str | Path) -> None:
-    """torch.save to a temporary file in the same folder, then rename: a crash never leaves half a file."""
+    """torch.save to a temporary file in the same folder, then rename: a crash never leaves half a file. The
+    file gets the permissions of any new file (mkstemp's are 0600)."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
         torch.save(obj, tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -35,6 +39,11 @@ def load_tensors(path: str | Path, map_location: str = "cpu") -> object:
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint '{path}' does not exist")
+    if _is_torchscript(path):
+        raise CheckpointError(
+            f"'{path}' is an exported TorchScript controller (hiercpg.export); give the actor or model_<N>.pt "
+            "it was exported from, or run the export with python -m hiercpg.sim2sim --policy <its folder>"
+        )
     try:
         return torch.load(path, map_location=map_location, weights_only=True)
     except pickle.UnpicklingError as error:
@@ -45,6 +54,17 @@ def load_tensors(path: str | Path, map_location: str = "cpu") -> object:
         raise CheckpointError(
             f"cannot read checkpoint '{path}' (truncated or not a torch file): {type(error).__name__}: {reason}"
         ) from None
+
+
+def _is_torchscript(path: Path) -> bool:
+    """A TorchScript archive (torch.jit.save) holds code/ and constants.pkl beside its data."""
+    import zipfile
+
+    if not zipfile.is_zipfile(path):
+        return False
+    with zipfile.ZipFile(path) as archive:
+        names = archive.namelist()
+    return any(name.endswith("/constants.pkl") for name in names) and any("/code/" in name for name in names)
 
 
 def load_safe(path: str | Path, map_location: str = "cpu") -> dict:
@@ -60,7 +80,7 @@ def check_compatible(data: dict, path: str | Path, task: str, num_obs: int, num_
     info = data.get("infos") or {}
     saved_task = info.get("task")
     if saved_task is not None and saved_task != task:
-        raise CheckpointError(f"checkpoint '{path}' is for task '{saved_task}', not '{task}'")
+        raise CheckpointError(f"checkpoint '{path}' is for task '{saved_task}', not '{task}' (add --task {saved_task})")
     weights = [v for k, v in data["actor_state_dict"].items() if k.startswith("mlp.") and k.endswith(".weight")]
     if not weights:
         raise CheckpointError(f"checkpoint '{path}' has no MLP actor weights")

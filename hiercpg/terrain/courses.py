@@ -135,6 +135,11 @@ SEGMENT_FIELDS = {
 """A user course is a JSON list of segments in walking order, each {"type": ..., **these fields}."""
 
 
+def _is_number(value: object) -> bool:
+    """A JSON number (true and false are not)."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def course_from_segments(
     segments: list[dict], column_length: float, rng: np.random.Generator
 ) -> tuple[np.ndarray, list[tuple[str, float, float]]]:
@@ -183,9 +188,11 @@ def course_from_segments(
                 f"course segment {index} ({kind}): unknown key(s) {', '.join(map(repr, unknown))}; "
                 f"a {kind} segment takes {', '.join(SEGMENT_FIELDS[kind])}"
             )
-        missing = [f for f in SEGMENT_FIELDS[kind] if not isinstance(segment.get(f), int | float)]
+        missing = [f for f in SEGMENT_FIELDS[kind] if not _is_number(segment.get(f))]
         if missing:
             raise ValueError(f"course segment {index} ({kind}) needs numeric {', '.join(missing)}")
+        if "steps" in segment and segment["steps"] != int(segment["steps"]):
+            raise ValueError(f"course segment {index} ({kind}): steps must be a whole number (got {segment['steps']})")
         if any(segment[f] < 0 for f in SEGMENT_FIELDS[kind]):
             raise ValueError(f"course segment {index} ({kind}) has a negative size")
         start = x
