@@ -317,10 +317,13 @@ def _print_summary(runner, env, task: str, run_dir: Path, seconds: float) -> Non
     rewards, lengths = runner.logger.rewbuffer, runner.logger.lenbuffer
     if rewards:
         ended, fell = env.episode_counts.tolist()
-        falls = f"; {100 * fell / ended:.0f} % of the run's {ended:.0f} episodes ended in a fall" if ended else ""
+        falls = (
+            f"; over the whole run, {100 * fell / ended:.0f} % of {ended:.0f} episodes ended in a fall" if ended else ""
+        )
+        length = statistics.mean(lengths)
         print(
             f"hiercpg: last {len(rewards)} episodes: mean reward {statistics.mean(rewards):.2f}, "
-            f"mean length {statistics.mean(lengths) * env.dt:.1f} s{falls}",
+            f"mean episode length {length:.0f} steps ({length * env.dt:.1f} s){falls}",
             flush=True,
         )
     for name, counts in env.terrain.level_histogram().items():

@@ -60,3 +60,15 @@ def test_durations_must_be_positive(capsys) -> None:
         with pytest.raises(SystemExit):
             parser.parse_args(["--duration", bad])
         assert "--duration" in capsys.readouterr().err
+
+
+def test_no_cuda_driver_warning_on_a_machine_without_one() -> None:
+    import ctypes.util
+    import subprocess
+    import sys
+
+    if ctypes.util.find_library("cuda") is not None:
+        pytest.skip("this machine has a CUDA driver")
+    code = "import hiercpg, warp; warp.zeros(1, device='cpu'); print('ok')"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert result.stdout.strip() == "ok" and "CUDA" not in result.stderr, result.stderr
