@@ -143,7 +143,8 @@ def run_module(module: str, *args: str) -> subprocess.CompletedProcess:
 def run_experiment(name: str, policies: tuple[Path, Path], out: Path, *args: str) -> subprocess.CompletedProcess:
     """An experiment command on the CPU with the untrained policies, --json, writing under out."""
     spinal, desc = policies
-    common = ["--checkpoint", str(desc), "--spinal_checkpoint", str(spinal), "--device", "cpu", "--json"]
+    common = ["--task", "a1_descending", "--checkpoint", str(desc), "--spinal_checkpoint", str(spinal)]
+    common += ["--device", "cpu", "--json"]
     return run_module(f"hiercpg.experiments.{name}", *common, *args, "--out", str(out))
 
 
