@@ -63,9 +63,9 @@ def resolve_policy_path(task: str, load_run: str | None, checkpoint: str | None)
 
 def _play(args) -> dict:
     from hiercpg.eval import eval_env_cfg, task_policy
-    from hiercpg.registry import get_task
     from hiercpg.rl.policy import act
     from hiercpg.sim import resolve_device
+    from hiercpg.tasks import get_task
 
     task = get_task(args.task)
     if args.video is not None:
@@ -80,13 +80,13 @@ def _play(args) -> dict:
         torch.manual_seed(args.seed)
     base = task.make_env_cfg()
     if args.course is not None:
-        from hiercpg.envs.descending_env import DescendingEnvCfg
-        from hiercpg.experiments.common import course_env_cfg
-        from hiercpg.experiments.rough_course import load_course
+        import dataclasses
 
-        if not isinstance(base, DescendingEnvCfg):
+        from hiercpg.terrain import CurriculumTerrainCfg, load_course
+
+        if not task.hierarchical:
             raise UsageError(f"--course needs a hierarchical task with a height map, not '{task.name}'")
-        base = course_env_cfg(load_course(args.course)[0], base)
+        base = dataclasses.replace(base, terrain=CurriculumTerrainCfg.on_course(load_course(args.course)[0]))
     if args.viewer and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise UsageError("--viewer needs a display (DISPLAY is not set); --video records a clip headless")
     if args.terrain is not None:
@@ -94,7 +94,7 @@ def _play(args) -> dict:
 
         if not isinstance(base.terrain, CurriculumTerrainCfg) or args.course is not None:
             raise UsageError(f"--terrain needs a curriculum task (a1_descending*) without --course, not '{task.name}'")
-    env = task.env_class(eval_env_cfg(base, args.num_envs, args.vx, args.duration), device)
+    env = task.make_env(eval_env_cfg(base, args.num_envs, args.vx, args.duration), device)
     if args.terrain is not None:
         env.terrain.pin(args.terrain, args.level)
         env.restart_all()

@@ -36,6 +36,7 @@ from hiercpg.rl.checkpoints import (  # noqa: E402
 if TYPE_CHECKING:
     from hiercpg.envs.config import EnvCfg
     from hiercpg.rl.config import PpoCfg
+    from hiercpg.tasks import Task
 
 FRESH_CRITIC_WARMUP = 50
 """Updates a trained actor (--actor_checkpoint) is held for while a fresh critic learns its first values."""
@@ -130,10 +131,10 @@ def main(argv: list[str] | None = None) -> Path | None:
 def _train(args: argparse.Namespace, started: float) -> Path | None:
     import torch
 
-    from hiercpg.registry import get_task
     from hiercpg.rl.distributed import configure_nccl, rank_setup
     from hiercpg.rl.runner import Runner, dump_config, new_run_dir, run_name_of
     from hiercpg.sim import resolve_device
+    from hiercpg.tasks import get_task
 
     task = get_task(args.task)
     if args.video:
@@ -148,7 +149,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     on_cpu = device == "cpu"
     num_envs = args.num_envs or (train_cfg.cpu_num_envs if on_cpu else env_cfg.num_envs)
     max_iterations = args.max_iterations or (train_cfg.cpu_max_iterations if on_cpu else train_cfg.max_iterations)
-    env_cfg = _env_cfg_from_flags(args, dataclasses.replace(env_cfg, num_envs=num_envs), task.name)
+    env_cfg = _env_cfg_from_flags(args, dataclasses.replace(env_cfg, num_envs=num_envs), task)
     train_cfg = dataclasses.replace(
         train_cfg,
         algorithm=_algorithm_from_flags(args, train_cfg.algorithm),
@@ -168,7 +169,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         f"max_iterations={max_iterations} seed={rank.seed}{ranks}",
         flush=True,
     )
-    env = task.env_class(env_cfg, device)
+    env = task.make_env(env_cfg, device)
     if resume_path is not None:  # validate before anything is written
         check_compatible(load_safe(resume_path), resume_path, task.name, env.num_obs, env.num_actions)
     critic = critic_state(args.critic_checkpoint) if args.critic_checkpoint else None  # checked before writing
@@ -246,13 +247,11 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     return run_dir
 
 
-def _env_cfg_from_flags(args: argparse.Namespace, env_cfg: EnvCfg, task_name: str) -> EnvCfg:
+def _env_cfg_from_flags(args: argparse.Namespace, env_cfg: EnvCfg, task: Task) -> EnvCfg:
     """The task's env config with what the flags change (spinal actor, env step, solver cap, sensor delays)."""
-    from hiercpg.envs.descending_env import DescendingEnvCfg
-
     if args.spinal_checkpoint:
-        if not isinstance(env_cfg, DescendingEnvCfg):
-            raise UsageError(f"--spinal_checkpoint applies to hierarchical tasks, not to task '{task_name}'")
+        if not task.hierarchical:
+            raise UsageError(f"--spinal_checkpoint applies to hierarchical tasks, not to task '{task.name}'")
         env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
     sim = env_cfg.sim
     if args.compile_env_step is not None:

@@ -46,7 +46,8 @@ import torch
 import torch._inductor.config as inductor_config
 
 from hiercpg import ROOT_DIR
-from hiercpg.cli import ArgumentParser, add_solver_iterations_arg, fail, first_line, positive_int, warn
+from hiercpg.cli import ArgumentParser, add_solver_iterations_arg, fail, first_line, positive_int
+from hiercpg.log import warn
 
 VARIANTS = {"eager": (False, False), "captured": (True, False), "compiled": (True, True)}
 """Env step variants: (replay the torch blocks as CUDA graphs, torch.compile them first)."""
@@ -288,9 +289,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         help="PPO classes of the train rows (default: ours, graphed and sync-free, and rsl_rl's)",
     )
     args = parser.parse_args(argv)
-    from hiercpg.registry import get_task
     from hiercpg.rl.ppo import check_ppo_class
     from hiercpg.sim import resolve_device
+    from hiercpg.tasks import get_task
 
     try:
         task = get_task(args.task)
@@ -390,7 +391,7 @@ def _variant_rows(task, device: str, num_envs: int, steps: int, variant: str, si
         )
     if args.spinal_checkpoint:
         env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
-    env = task.env_class(env_cfg, device)
+    env = task.make_env(env_cfg, device)
     if not baseline:  # the same engine baselines for every env variant
         baseline["raw"] = bench_raw(env, steps)
         yield baseline["raw"]

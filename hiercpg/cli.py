@@ -52,11 +52,6 @@ def one_line_errors() -> Iterator[None]:
         raise SystemExit(130) from None
 
 
-def warn(message: str) -> None:
-    """One warning line on stderr, so that stdout keeps only what a command prints (its --json rows)."""
-    print(f"hiercpg: warning: {message}", file=sys.stderr, flush=True)
-
-
 def fail(message: str) -> NoReturn:
     """Print one line to stderr and exit with code 2."""
     print(f"error: {message}".replace("\n", " "), file=sys.stderr)

@@ -18,12 +18,12 @@ from torch import nn
 
 from hiercpg.cli import read_json
 from hiercpg.cpg import CpgCfg, LegGeometry
+from hiercpg.cpg.actuation import PdGains
 from hiercpg.envs.config import HeightScanCfg, TerminationCfg
 from hiercpg.policies import ActionMap
 from hiercpg.rl.config import PolicyCfg
-from hiercpg.sim.actuation import PdGains
 
-METADATA_FORMAT = "hiercpg-controller-3"
+METADATA_FORMAT = "hiercpg-controller-4"
 
 
 class CpgController(nn.Module):
@@ -68,13 +68,15 @@ class _NoOffsets(nn.Module):
 
 @dataclass(frozen=True)
 class ObservationEntry:
-    """One observation term of the exported layout: its name, width, scale, noise and sensor group."""
+    """One observation term of the exported layout: its name, width, scale, noise, sensor group and the function
+    of hiercpg.envs.observations that computes it."""
 
     name: str
     size: int
     scale: float
     noise: float
     group: str
+    function: str
 
 
 # The spec's fields that hold config dataclasses (rebuilt from their JSON form on load).

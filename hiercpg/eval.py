@@ -98,9 +98,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
 
 def _evaluate(args) -> list[dict]:
-    from hiercpg.registry import get_task
     from hiercpg.rl.policy import act
     from hiercpg.sim import resolve_device
+    from hiercpg.tasks import get_task
 
     task = get_task(args.task)
     device = resolve_device(args.device)
@@ -112,7 +112,7 @@ def _evaluate(args) -> list[dict]:
         cfg = eval_env_cfg(task.make_env_cfg(), args.num_envs, vx, args.duration)
         if args.solver_iterations is not None:
             cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, solver_iterations=args.solver_iterations))
-        env = task.env_class(cfg, device)
+        env = task.make_env(cfg, device)
         actor = actor or task_policy(task, env, checkpoint, device)
         row = evaluate_speed(env, functools.partial(act, actor), args.duration, args.warmup)
         cap = {} if args.solver_iterations is None else {"solver_iterations_cap": args.solver_iterations}

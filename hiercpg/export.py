@@ -27,6 +27,7 @@ import torch
 
 from hiercpg.cli import ArgumentParser, UsageError, one_line_errors
 from hiercpg.controller import ControllerSpec, CpgController, ObservationEntry, write_metadata
+from hiercpg.envs import observations
 from hiercpg.rl.checkpoints import critic_state, load_tensors, save_atomic
 
 
@@ -54,23 +55,22 @@ def export(
     critic_out: Path | None = None,
 ) -> Path:
     """Write controller.pt, controller.onnx, weights.pt and metadata.json; returns the folder."""
-    from hiercpg.envs.descending_env import DescendingEnvCfg
     from hiercpg.eval import task_policy
-    from hiercpg.registry import get_task
     from hiercpg.rl.joint_actor import JointActor
     from hiercpg.rl.policy import save_actor
     from hiercpg.rl.runner import output_dir
     from hiercpg.sim import resolve_device
+    from hiercpg.tasks import get_task
 
     task = get_task(task_name)
     critic = critic_state(checkpoint) if critic_out is not None else None  # refused before anything is written
     device = resolve_device("cpu")
     cfg = dataclasses.replace(task.make_env_cfg(), num_envs=1)
     if spinal_checkpoint:
-        if not isinstance(cfg, DescendingEnvCfg):
+        if not task.hierarchical:
             raise UsageError(f"--spinal_checkpoint applies to hierarchical tasks, not to task '{task.name}'")
         cfg = dataclasses.replace(cfg, spinal_checkpoint=spinal_checkpoint)
-    env = task.env_class(cfg, device)
+    env = task.make_env(cfg, device)
     actor = task_policy(task, env, str(checkpoint), device)
     offset_map = env.offset_map
     spinal, descending = (env.spinal_actor, actor) if offset_map is not None else (actor, None)
@@ -148,9 +148,13 @@ def controller_spec(task: str, env, num_spinal_obs: int, train_cfg) -> Controlle
     """The deployment contract of the env's controller (metadata.json)."""
     cfg = env.cfg
     layout = env.obs_layout
+    foreign = [t.name for t in layout.terms if t.function.__module__ != observations.__name__]
+    if foreign:  # sim2sim rebuilds the observation from the functions' names
+        raise UsageError(f"observation term(s) {', '.join(foreign)} are not functions of {observations.__name__}")
     observation = tuple(
-        ObservationEntry(t.name, layout.slices[t.name].stop - layout.slices[t.name].start, t.scale, t.noise, t.group)
+        ObservationEntry(t.name, width, t.scale, t.noise, t.group, t.function.__name__)
         for t in layout.terms
+        for width in [layout.slices[t.name].stop - layout.slices[t.name].start]
     )
     model = env.sim.mj_model
     return ControllerSpec(

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from hiercpg.sim.actuation import PdGains
+from hiercpg.cpg.actuation import PdGains
 
 
 @dataclass(frozen=True)

@@ -27,17 +27,15 @@ from hiercpg import A1_XML
 from hiercpg.cli import ArgumentParser, fail, first_line, one_line_errors, positive_float, positive_int, print_row
 from hiercpg.controller import ControllerSpec, CpgController, read_metadata
 from hiercpg.cpg import JOINT_NAMES, LEG_NAMES
-from hiercpg.envs.observations import ObservationLayout
+from hiercpg.cpg.actuation import CentralPatternGenerator, PdGains
+from hiercpg.envs import observations
+from hiercpg.envs.observations import ObservationLayout, ObsTerm
 from hiercpg.envs.state import make_robot_state
 from hiercpg.math import quat_from_euler
 from hiercpg.perturb import PRESETS, Perturbation
 from hiercpg.rl.checkpoints import CheckpointError, load_tensors
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import make_actor
-from hiercpg.sim.actuation import CentralPatternGenerator, PdGains
-from hiercpg.tasks.a1_descending import DESCENDING_TERMS
-
-KNOWN_TERMS = {term.name: term for term in DESCENDING_TERMS}
 
 
 def load_controller(folder: Path) -> tuple[CpgController, ControllerSpec]:
@@ -237,10 +235,10 @@ def _terms(spec: ControllerSpec) -> list:
     """The env's own observation terms for the spec's layout (so sim2sim computes what the env computes)."""
     terms = []
     for entry in spec.observation:
-        term = KNOWN_TERMS.get(entry.name)
-        if term is None or not math.isclose(term.scale, entry.scale):
-            raise ValueError(f"observation term '{entry.name}' (scale {entry.scale}) is not one hiercpg knows")
-        terms.append(term)
+        function = getattr(observations, entry.function, None)
+        if entry.function.startswith("_") or not callable(function):
+            raise ValueError(f"observation term '{entry.name}': {observations.__name__} has no '{entry.function}'")
+        terms.append(ObsTerm(entry.name, function, entry.scale, entry.noise, entry.group))
     return terms
 
 

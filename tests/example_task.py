@@ -10,9 +10,8 @@ import dataclasses
 from hiercpg.envs.config import CommandCfg, EnvCfg, RewardCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.envs.rewards import RewardTerm
-from hiercpg.registry import Task, register, task_names
 from hiercpg.rl.config import TrainCfg
-from hiercpg.tasks import a1_spinal
+from hiercpg.tasks import Task, a1_spinal, register, task_names
 from hiercpg.tasks.a1_spinal import SPINAL_REWARDS
 
 NAME = "a1_spinal_slow"

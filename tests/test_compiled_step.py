@@ -16,8 +16,8 @@ import torch._inductor.config as inductor_config
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.rewards import RewardParams, RewardTable
 from hiercpg.envs.state import RobotState
-from hiercpg.registry import get_task
 from hiercpg.sim import SimulationCfg
+from hiercpg.tasks import get_task
 from hiercpg.tasks.a1_descending import DESCENDING_REWARDS, DESCENDING_TERMS
 from tests.conftest import small_cfg
 
@@ -88,7 +88,7 @@ def _climbing_env(compile_mode: str):
     cfg = task.make_env_cfg()
     torch.manual_seed(3)
     sim = dataclasses.replace(cfg.sim, compile_env_step=compile_mode)
-    return task.env_class(dataclasses.replace(cfg, num_envs=4, sim=sim), "cpu")
+    return task.make_env(dataclasses.replace(cfg, num_envs=4, sim=sim), "cpu")
 
 
 @pytest.mark.parametrize("make_env", [_flat_env, _climbing_env], ids=["flat", "climbing"])

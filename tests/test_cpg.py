@@ -8,7 +8,7 @@ import torch
 import warp as wp
 
 from hiercpg.cpg import CpgCfg
-from hiercpg.sim.actuation import CentralPatternGenerator, PdGains
+from hiercpg.cpg.actuation import CentralPatternGenerator, PdGains
 
 DT = 0.001
 

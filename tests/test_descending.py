@@ -17,8 +17,11 @@ from hiercpg.rl.checkpoints import CheckpointError
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import make_actor, save_actor
 from hiercpg.tasks import a1_descending
+from hiercpg.tasks.hierarchy import env_factory
 from hiercpg.terrain import CurriculumTerrainCfg
 from tests.conftest import small_cfg
+
+make_descending_env = env_factory(DescendingEnv)
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +40,7 @@ def descending_cfg(spinal: Path, num_envs: int = 5) -> DescendingEnvCfg:
 
 
 def test_observation_groups_and_the_spinal_slice(spinal_file: Path, cpu_device: str) -> None:
-    env = DescendingEnv(descending_cfg(spinal_file), cpu_device)
+    env = make_descending_env(descending_cfg(spinal_file), cpu_device)
     obs = env.get_observations()
     scan = env.cfg.height_scan
     assert env.num_obs == 64 + 1 + len(scan.x) * len(scan.y) == 64 + 1 + 23 * 11  # spinal, heading, height map
@@ -47,7 +50,7 @@ def test_observation_groups_and_the_spinal_slice(spinal_file: Path, cpu_device: 
 
 
 def test_actions_drive_the_offsets_and_the_spinal_actor_drives_the_cpg(spinal_file: Path, cpu_device: str) -> None:
-    env = DescendingEnv(descending_cfg(spinal_file), cpu_device)
+    env = make_descending_env(descending_cfg(spinal_file), cpu_device)
     spinal_obs = env.get_observations()["spinal"].clone()
     scale = env.cfg.offsets.action_scale
     env.step(torch.full((5, 8), 1.0 / scale))  # unit action +1: the top of both offset ranges
@@ -64,7 +67,7 @@ def test_actions_drive_the_offsets_and_the_spinal_actor_drives_the_cpg(spinal_fi
 
 
 def test_height_map_matches_the_terrain_in_front_of_the_robot(spinal_file: Path, cpu_device: str) -> None:
-    env = DescendingEnv(descending_cfg(spinal_file), cpu_device)
+    env = make_descending_env(descending_cfg(spinal_file), cpu_device)
     env.sim.qpos[:, 0] = 1.0  # stairs start at 1.24 m: the scan (x = 0.7 .. 1.8) sees flat, then risers
     env.sim.qpos[:, 3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
     heights = env._height_map().view(5, 23, 11)
@@ -107,24 +110,24 @@ def test_a_training_iteration_leaves_the_spinal_actor_unchanged(spinal_file: Pat
 
 
 def test_frozen_actor_gets_no_gradient(spinal_file: Path, cpu_device: str) -> None:
-    env = DescendingEnv(descending_cfg(spinal_file, 2), cpu_device)
+    env = make_descending_env(descending_cfg(spinal_file, 2), cpu_device)
     assert all(not p.requires_grad for p in env.spinal_actor.parameters())
     assert not env.spinal_actor.training
 
 
 def test_missing_or_mismatched_spinal_checkpoint_is_a_clear_error(tmp_path: Path, cpu_device: str) -> None:
     with pytest.raises(CheckpointError, match="does not exist"):
-        DescendingEnv(descending_cfg(tmp_path / "nope.pt", 1), cpu_device)
+        make_descending_env(descending_cfg(tmp_path / "nope.pt", 1), cpu_device)
     env = LeggedEnv(small_cfg(1), cpu_device)
     wrong = make_actor(env.get_observations(), ["policy"], 6, TrainCfg())  # 6 actions instead of 8
     save_actor(wrong, tmp_path / "wrong.pt", "a1_spinal", 64, 6)
     with pytest.raises(CheckpointError, match="sizes 64/6"):
-        DescendingEnv(descending_cfg(tmp_path / "wrong.pt", 1), cpu_device)
+        make_descending_env(descending_cfg(tmp_path / "wrong.pt", 1), cpu_device)
 
 
 def test_curriculum_terrain_has_every_type(spinal_file: Path, cpu_device: str) -> None:
     cfg = dataclasses.replace(descending_cfg(spinal_file, 10), terrain=CurriculumTerrainCfg(max_init_level=9))
-    env = DescendingEnv(cfg, cpu_device)
+    env = make_descending_env(cfg, cpu_device)
     assert set(env.terrain.types.tolist()) == set(range(5))
     for _ in range(3):
         _, rewards, _, extras = env.step(torch.zeros(10, 8))
@@ -133,7 +136,7 @@ def test_curriculum_terrain_has_every_type(spinal_file: Path, cpu_device: str) -
 
 
 def test_an_early_time_out_is_judged_over_the_time_it_ran(spinal_file: Path, cpu_device: str) -> None:
-    env = DescendingEnv(descending_cfg(spinal_file, num_envs=2), cpu_device)
+    env = make_descending_env(descending_cfg(spinal_file, num_envs=2), cpu_device)
     env.terrain.levels[:] = 3
     env.commands[:, :2] = torch.tensor([1.0, 0.0])
     env.episode_start_xy[:] = env.sim.qpos[:, 0:2] - torch.tensor([2.0, 0.0])  # both walked 2 m ...
@@ -145,15 +148,15 @@ def test_an_early_time_out_is_judged_over_the_time_it_ran(spinal_file: Path, cpu
 
 
 def test_curriculum_levels_survive_a_resume(spinal_file: Path, cpu_device: str, tmp_path: Path) -> None:
-    from hiercpg.registry import get_task
     from hiercpg.rl.runner import Runner
+    from hiercpg.tasks import get_task
 
     train_cfg = get_task("a1_descending").make_train_cfg().to_rsl_rl()
-    env = DescendingEnv(descending_cfg(spinal_file, num_envs=10), cpu_device)
+    env = make_descending_env(descending_cfg(spinal_file, num_envs=10), cpu_device)
     env.terrain.levels[:] = torch.arange(10) % 10
     Runner(env, train_cfg, "a1_descending", None, cpu_device).save(str(tmp_path / "model_7.pt"))
 
-    same = DescendingEnv(descending_cfg(spinal_file, num_envs=10), cpu_device)
+    same = make_descending_env(descending_cfg(spinal_file, num_envs=10), cpu_device)
     Runner(same, train_cfg, "a1_descending", None, cpu_device).load(str(tmp_path / "model_7.pt"))
     assert torch.equal(same.terrain.levels, env.terrain.levels)
     expected = same.terrain.bank[same.terrain.types, same.terrain.levels, same.terrain.variants]
@@ -161,7 +164,7 @@ def test_curriculum_levels_survive_a_resume(spinal_file: Path, cpu_device: str, 
     assert (same.episode_length_buf == 0).all()  # every episode restarted on its restored course
 
     # Another env count: each env draws a level from the saved envs of its own terrain type.
-    other = DescendingEnv(descending_cfg(spinal_file, num_envs=15), cpu_device)
+    other = make_descending_env(descending_cfg(spinal_file, num_envs=15), cpu_device)
     Runner(other, train_cfg, "a1_descending", None, cpu_device).load(str(tmp_path / "model_7.pt"))
     for t in range(5):
         saved = set(env.terrain.levels[env.terrain.types == t].tolist())
@@ -172,13 +175,13 @@ def test_a_policy_for_other_offset_ranges_is_refused(spinal_file: Path, cpu_devi
     from hiercpg.envs.descending_env import OffsetCfg
     from hiercpg.rl.policy import load_actor
 
-    env = DescendingEnv(descending_cfg(spinal_file), cpu_device)
+    env = make_descending_env(descending_cfg(spinal_file), cpu_device)
     actor = make_actor(env.get_observations(), ["policy"], 8, TrainCfg())
     save_actor(actor, tmp_path / "desc.pt", "a1_descending", env.num_obs, 8, env.policy_contract())
     load_actor(tmp_path / "desc.pt", env.get_observations(), ["policy"], 8, TrainCfg(), "a1_descending", "cpu",
                env.policy_contract())  # fmt: skip
     other_cfg = dataclasses.replace(descending_cfg(spinal_file), offsets=OffsetCfg(z_range=(-0.05, 0.2)))
-    other = DescendingEnv(other_cfg, cpu_device)
+    other = make_descending_env(other_cfg, cpu_device)
     with pytest.raises(CheckpointError, match="trained with another action_map"):
         load_actor(tmp_path / "desc.pt", other.get_observations(), ["policy"], 8, TrainCfg(), "a1_descending", "cpu",
                    other.policy_contract())  # fmt: skip
@@ -199,7 +202,7 @@ def test_a_box_pool_over_the_columns_robots_reach_steps_the_same_as_the_full_one
             sim=dataclasses.replace(base.sim, native_ccd=native_ccd),
         )
         torch.manual_seed(0)
-        env = DescendingEnv(cfg, cpu_device)
+        env = make_descending_env(cfg, cpu_device)
         actions = torch.randn(40, 6, 8, generator=torch.Generator().manual_seed(1))
         states = []
         for step_actions in actions:

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from hiercpg import eval as evaluation
-from hiercpg.registry import get_task
+from hiercpg.tasks import get_task
 
 
 def test_eval_reports_tracking_and_falls_of_the_committed_policy(capsys) -> None:

@@ -16,9 +16,9 @@ from tensordict import TensorDict
 
 from hiercpg import ROOT_DIR, committed_policy
 from hiercpg.experiments.common import CourseWalk, PolicySource, descending_policy
-from hiercpg.experiments.rough_course import DEFAULT_COURSE, load_course
+from hiercpg.experiments.rough_course import DEFAULT_COURSE
 from hiercpg.rl.checkpoints import CheckpointError
-from hiercpg.terrain import CurriculumTerrainCfg
+from hiercpg.terrain import CurriculumTerrainCfg, load_course
 from hiercpg.terrain.courses import course_from_segments
 from tests.conftest import random_actor_file
 
@@ -294,7 +294,7 @@ class _ObsOnlyEnv:
 
 
 def test_experiments_load_the_policy_of_the_task_they_are_given(tmp_path: Path) -> None:
-    from hiercpg.registry import get_task
+    from hiercpg.tasks import get_task
 
     random_actor_file(tmp_path / "climb.pt", torch.zeros(1, 251), ["policy"], "a1_descending_climb", 0)
 
@@ -318,7 +318,6 @@ def test_segment_at_names_the_segment_that_holds_x() -> None:
 
 def test_every_shipped_course_file_loads_with_its_obstacles() -> None:
     from hiercpg import RESOURCES_DIR
-    from hiercpg.experiments.rough_course import load_course
 
     files = sorted((RESOURCES_DIR / "courses").glob("*.json"))
     assert len(files) >= 2

@@ -12,14 +12,17 @@ import pytest
 import torch
 
 from hiercpg.controller import METADATA_FORMAT, ControllerSpec, read_metadata
+from hiercpg.cpg.actuation import PdGains
 from hiercpg.envs.config import TerminationCfg
 from hiercpg.envs.descending_env import DescendingEnv
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.export import export
-from hiercpg.sim.actuation import PdGains
 from hiercpg.sim2sim import load_controller
 from hiercpg.tasks import a1_descending
+from hiercpg.tasks.hierarchy import env_factory
 from tests.conftest import random_actor_file, small_cfg
+
+make_descending_env = env_factory(DescendingEnv)
 
 
 def live_commands(env: LeggedEnv, action: torch.Tensor) -> torch.Tensor:
@@ -84,7 +87,7 @@ def test_hierarchy_export_maps_obs_to_cpg_parameters_and_offsets(tmp_path: Path,
     spinal_env = LeggedEnv(small_cfg(1), cpu_device)
     random_actor_file(tmp_path / "spinal.pt", torch.zeros(1, spinal_env.num_obs), ["policy"], "a1_spinal", 1)
     cfg = dataclasses.replace(a1_descending.env_cfg(), num_envs=8, spinal_checkpoint=str(tmp_path / "spinal.pt"))
-    env = DescendingEnv(cfg, cpu_device)
+    env = make_descending_env(cfg, cpu_device)
     descending = random_actor_file(tmp_path / "desc.pt", torch.zeros(1, env.num_obs), ["policy"], "a1_descending", 2)
     folder = export(
         "a1_descending", tmp_path / "desc.pt", tmp_path / "exported", spinal_checkpoint=str(tmp_path / "spinal.pt")

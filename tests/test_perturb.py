@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hiercpg import A1_XML
+from hiercpg.cpg.actuation import PdGains
 from hiercpg.perturb import PRESETS, Perturbation
-from hiercpg.sim.actuation import PdGains
 from hiercpg.sim2sim import MujocoA1
 
 

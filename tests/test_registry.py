@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from hiercpg import RESOURCES_DIR
-from hiercpg.registry import get_task, task_names
+from hiercpg.tasks import get_task, task_names
 
 
 def test_builtin_tasks_and_unknown_names() -> None:
@@ -31,7 +31,7 @@ def test_a_task_in_one_file_plus_one_register_line(cpu_device: str) -> None:
     task = get_task(example.NAME)
     assert task.make_env_cfg().commands.vx_range == (0.3, 0.8)
     cfg = dataclasses.replace(task.make_env_cfg(), num_envs=2)
-    env = task.env_class(cfg, cpu_device)
+    env = task.make_env(cfg, cpu_device)
     assert (env.commands[:, 0] >= 0.3).all() and (env.commands[:, 0] <= 0.8).all()
     obs, rewards, _, _ = env.step(torch.zeros(2, env.num_actions))
     assert obs["policy"].shape == (2, env.num_obs) and rewards.shape == (2,)
@@ -54,6 +54,6 @@ def test_every_committed_policy_loads_into_its_tasks_env(name: str, cpu_device: 
     from hiercpg.eval import task_policy
 
     task = get_task(name)
-    env = task.env_class(dataclasses.replace(task.make_env_cfg(), num_envs=1), cpu_device)
+    env = task.make_env(dataclasses.replace(task.make_env_cfg(), num_envs=1), cpu_device)
     actor = task_policy(task, env, str(committed_policy(name)), cpu_device)  # sizes, task and contract checked
     assert actor(env.get_observations()).shape == (1, env.num_actions)

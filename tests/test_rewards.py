@@ -161,7 +161,7 @@ def test_reward_table_weights_by_dt_clips_and_reports_episode_means() -> None:
 
 def _reward_at_speeds(task_name: str, speeds: list[float]) -> torch.Tensor:
     """The task's per-step reward (its terms and constants) for robots walking straight at these speeds."""
-    from hiercpg.registry import get_task
+    from hiercpg.tasks import get_task
 
     rewards = get_task(task_name).make_env_cfg().rewards
     n = len(speeds)

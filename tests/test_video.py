@@ -85,11 +85,11 @@ def test_robot_on_box_terrain_is_in_view(cpu_device: str) -> None:
 
     import torch
 
-    from hiercpg.registry import get_task
+    from hiercpg.tasks import get_task
     from hiercpg.video import EnvRecorder, TiledRenderer
 
     task = get_task("a1_descending")
-    env = task.env_class(dataclasses.replace(task.make_env_cfg(), num_envs=1), cpu_device)
+    env = task.make_env(dataclasses.replace(task.make_env_cfg(), num_envs=1), cpu_device)
     env.step(torch.zeros(1, 8))
     recorder = EnvRecorder(env, Path("unused"), robots=1)
     recorder.copy_state(env)

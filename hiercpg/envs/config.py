@@ -11,13 +11,13 @@ from dataclasses import dataclass, field
 import torch
 
 from hiercpg.cpg import CpgCfg
+from hiercpg.cpg.actuation import PdGains
 from hiercpg.delays import DelayCfg
 from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
 from hiercpg.envs.randomization import RandomizationCfg
 from hiercpg.envs.state import RobotState
 from hiercpg.sim import SimulationCfg
-from hiercpg.sim.actuation import PdGains
 from hiercpg.terrain import FlatTerrainCfg, TerrainCfg
 
 

@@ -7,6 +7,7 @@ spinal observation followed by the height map, so the spinal observation is its 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import torch
@@ -17,8 +18,6 @@ from hiercpg.envs import observations as obs
 from hiercpg.envs.config import EnvCfg, HeightScanCfg, InitStateCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.policies import ActionMap, offset_blocks, policy_contract
-from hiercpg.rl.config import TrainCfg
-from hiercpg.rl.policy import load_actor
 from hiercpg.sim import SimulationCfg
 from hiercpg.terrain import CurriculumTerrainCfg, TerrainCfg
 
@@ -55,28 +54,24 @@ class DescendingEnvCfg(EnvCfg):
     """What the spinal actor reads: the first columns of the policy observation (the spinal task's terms)."""
 
 
+SpinalActorLoader = Callable[[TensorDict, int, dict], torch.nn.Module]
+"""Builds the frozen spinal actor from the env's observation groups (it reads 'spinal'), the spinal action width
+and the env's spinal contract; the task layer supplies it (hiercpg.tasks.hierarchy)."""
+
+
 class DescendingEnv(LeggedEnv):
     """Actions are x_off, z_off of the 4 legs; mu, nu come from the frozen spinal actor."""
 
     offset_actions = slice(0, 8)
     """The action columns that are the descending policy's (x_off, z_off)."""
 
-    def __init__(self, cfg: DescendingEnvCfg, device: str, spinal_train_cfg: TrainCfg | None = None) -> None:
+    def __init__(self, cfg: DescendingEnvCfg, device: str, load_spinal_actor: SpinalActorLoader) -> None:
         if cfg.observations.terms[: len(cfg.spinal_terms)] != cfg.spinal_terms:
             raise ValueError("the descending observation must start with the spinal observation terms")
         super().__init__(cfg, device)
         offsets = offset_blocks(cfg.offsets.x_range, cfg.offsets.z_range)
         self.offset_map = ActionMap(offsets, cfg.offsets.action_scale).to(device)
-        self.spinal_actor = load_actor(
-            cfg.spinal_checkpoint,
-            self._obs,
-            ["spinal"],
-            8,
-            spinal_train_cfg or TrainCfg(),
-            "a1_spinal",
-            device,
-            policy_contract(self.spinal_map, None),
-        )
+        self.spinal_actor = load_spinal_actor(self._obs, self.spinal_map.size, policy_contract(self.spinal_map, None))
         self.spinal_actor.requires_grad_(False)
 
     def _apply_actions(self, actions: torch.Tensor) -> None:

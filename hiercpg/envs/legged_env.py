@@ -16,8 +16,8 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from hiercpg.cli import warn
 from hiercpg.cpg import LEG_NAMES, LEG_SIDES, inverse_kinematics
+from hiercpg.cpg.actuation import CentralPatternGenerator
 from hiercpg.delays import ObservationDelays
 from hiercpg.envs.config import FALL_CAUSES, EnvCfg
 from hiercpg.envs.kernels import RESET_NOISE_COLUMNS, reset_noise_scale, reset_pose
@@ -26,10 +26,13 @@ from hiercpg.envs.randomization import DomainRandomizer
 from hiercpg.envs.rewards import RewardTable
 from hiercpg.envs.robot import build_model, check_joint_order, foot_sensor_columns
 from hiercpg.envs.state import RobotState, make_robot_state
+from hiercpg.log import warn
 from hiercpg.policies import ActionMap, policy_contract, rhythm_blocks
 from hiercpg.sim import Simulation, TorchGraph
-from hiercpg.sim.actuation import CentralPatternGenerator
 from hiercpg.terrain import Terrain
+
+KERNEL_MODULES = ("hiercpg.cpg", "hiercpg.cpg.actuation", "hiercpg.envs.kernels", "hiercpg.terrain.kernels")
+"""The warp modules one env step launches besides MuJoCo Warp's, compiled ahead in parallel with them."""
 
 
 class StepOutputs(NamedTuple):
@@ -65,7 +68,7 @@ class LeggedEnv(VecEnv):
         self._resample_interval = max(1, round(cfg.commands.resampling_time_s / self.dt))
 
         self.terrain = self._make_terrain()
-        self.sim = Simulation(self._build_model(), self.num_envs, device, cfg.sim)
+        self.sim = Simulation(self._build_model(), self.num_envs, device, cfg.sim, KERNEL_MODULES)
         check_joint_order(self.sim.mj_model)
         self.terrain.bind(self.sim.mj_model, self.sim.geom_xpos)
         # The substep length is the compiled model's own timestep: the CPG and the physics cannot disagree.

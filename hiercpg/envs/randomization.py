@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import mujoco
 import torch
 
+from hiercpg.cpg.actuation import CentralPatternGenerator
 from hiercpg.sim import Simulation
-from hiercpg.sim.actuation import CentralPatternGenerator
 
 Range = tuple[float, float]
 

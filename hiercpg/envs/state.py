@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import torch
 
+from hiercpg.cpg.actuation import CentralPatternGenerator
 from hiercpg.envs.kernels import trunk_state
-from hiercpg.sim.actuation import CentralPatternGenerator
 
 
 @dataclass

@@ -15,8 +15,8 @@ from hiercpg.cpg import LEG_NAMES
 from hiercpg.envs.config import FALL_CAUSES, InitStateCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
 from hiercpg.eval import eval_env_cfg, task_policy
-from hiercpg.registry import Task
 from hiercpg.rl.policy import act
+from hiercpg.tasks import Task
 from hiercpg.terrain import CurriculumTerrainCfg
 
 DEFAULT_TASK = "a1_descending_climb"
@@ -107,15 +107,15 @@ def policy_source(args, task_name: str, checkpoint: str | None, spinal_checkpoin
     """A PolicySource of a registered hierarchical task (its committed policy unless a checkpoint is named),
     with the MuJoCo Warp settings of args (--nconmax, --njmax, --solver_iterations); a one-line exit on a bad task."""
     from hiercpg.cli import fail
-    from hiercpg.registry import get_task
+    from hiercpg.tasks import get_task
 
     try:
         task = get_task(task_name)
     except ValueError as error:
         fail(str(error))
-    env_cfg = task.make_env_cfg()
-    if not isinstance(env_cfg, DescendingEnvCfg):
+    if not task.hierarchical:
         fail(f"task '{task_name}' is not a hierarchical (descending) task")
+    env_cfg = task.make_env_cfg()
     # The flags a warning names (e.g. "... overflowed (raise nconmax)"), and the solver cap.
     names = ("nconmax", "njmax", "solver_iterations")
     engine = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
@@ -147,8 +147,7 @@ def policy_sources(args) -> dict[str, PolicySource]:
 
 def course_env_cfg(columns: np.ndarray, base: DescendingEnvCfg) -> DescendingEnvCfg:
     """The descending env of a task's config (base) on one fixed course for every env."""
-    terrain = CurriculumTerrainCfg(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)
-    return dataclasses.replace(base, terrain=terrain)
+    return dataclasses.replace(base, terrain=CurriculumTerrainCfg.on_course(columns))
 
 
 @dataclasses.dataclass
@@ -208,32 +207,19 @@ def walk_course(env: DescendingEnv, policy, duration: float, course_end: float, 
     return CourseWalk(reached, fell, first_causes, first_x, first_t, furthest)
 
 
-def hierarchy_env(
-    cfg: DescendingEnvCfg,
-    num_envs: int,
-    vx: float,
-    duration: float,
-    device: str,
-    spinal_checkpoint: str | None,
-    env_class: type[DescendingEnv] = DescendingEnv,
+def source_env(
+    source: PolicySource, cfg: DescendingEnvCfg, num_envs: int, vx: float, duration: float, device: str
 ) -> DescendingEnv:
-    """The descending env (cfg, e.g. on a course) at a fixed forward command, without observation noise,
-    longer episodes than the run."""
+    """The source's task env on cfg (the source's env_cfg, e.g. put on a course) at a fixed forward command,
+    without observation noise, with longer episodes than training and the source's spinal actor."""
     cfg = dataclasses.replace(
         eval_env_cfg(cfg, num_envs, vx, duration),
         init_state=InitStateCfg(
             xy_range=0.2, roll_pitch_range=0.0, joint_pos_range=0.05, base_lin_vel_range=0.0, base_ang_vel_range=0.0
         ),
-        **({"spinal_checkpoint": spinal_checkpoint} if spinal_checkpoint else {}),
+        **({"spinal_checkpoint": source.spinal_checkpoint} if source.spinal_checkpoint else {}),
     )
-    return env_class(cfg, device)
-
-
-def source_env(
-    source: PolicySource, cfg: DescendingEnvCfg, num_envs: int, vx: float, duration: float, device: str
-) -> DescendingEnv:
-    """hierarchy_env for the source's task class and spinal actor (cfg: the source's env_cfg, modified)."""
-    return hierarchy_env(cfg, num_envs, vx, duration, device, source.spinal_checkpoint, source.task.env_class)
+    return source.task.make_env(cfg, device)
 
 
 def descending_policy(env: DescendingEnv, source: PolicySource, device: str):

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from hiercpg import RESOURCES_DIR
-from hiercpg.cli import UsageError, one_line_errors, positive_int, print_row, read_json
+from hiercpg.cli import one_line_errors, positive_int, print_row
 from hiercpg.envs.config import FALL_CAUSES
 from hiercpg.envs.descending_env import DescendingEnvCfg
 from hiercpg.experiments.common import (
@@ -39,7 +39,7 @@ from hiercpg.experiments.common import (
     write_csv,
     write_run_record,
 )
-from hiercpg.terrain.courses import CourseCfg, course_from_segments
+from hiercpg.terrain.courses import load_course
 
 DEFAULT_COURSE = RESOURCES_DIR / "courses" / "paper_course.json"
 SEGMENT_COLORS = {
@@ -49,14 +49,6 @@ SEGMENT_COLORS = {
     "gap": "mediumpurple",
     "uneven": "seagreen",
 }
-
-
-def load_course(path: Path, seed: int = 0) -> tuple[np.ndarray, list[tuple[str, float, float]]]:
-    """Columns and segment spans of a course file, with one-line errors for bad files."""
-    segments = read_json(path, "course file")
-    if not isinstance(segments, list) or not segments:
-        raise UsageError(f"course file '{path}' must hold a non-empty JSON list of segments")
-    return course_from_segments(segments, CourseCfg().column_length, np.random.default_rng(seed))
 
 
 CONTACT_AND_TILT = ("trunk_contact", "tilted")

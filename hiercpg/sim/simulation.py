@@ -23,7 +23,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from hiercpg.cli import warn
+from hiercpg.log import warn
 
 OVERFLOW_HINTS = {
     1: "constraint rows (raise njmax)",
@@ -51,13 +51,9 @@ STEP_MODULES = (
     "mujoco_warp._src.solver",
     "mujoco_warp._src.support",
     "mujoco_warp._src.constraint",
-    "hiercpg.cpg",
-    "hiercpg.sim.actuation",
-    "hiercpg.envs.kernels",
-    "hiercpg.terrain.kernels",
 )
-"""The warp modules of import time that one env step launches (MuJoCo Warp's per-model kernels are built
-while a step runs, each its own module: compile_ahead() finds those with a dry run of the step)."""
+"""MuJoCo Warp's modules of import time that one step launches (its per-model kernels are built while a step
+runs, each its own module: compile_ahead() finds those with a dry run of the step); the caller adds its own."""
 
 
 def preload_kernels(device: str, module_names: tuple[str, ...] = STEP_MODULES, max_workers: int | None = None) -> int:
@@ -173,14 +169,22 @@ class SimulationCfg:
 class Simulation:
     """N worlds of one MjModel on a torch/warp device, stepped `decimation` substeps per `step()`."""
 
-    def __init__(self, mj_model: mujoco.MjModel, num_envs: int, device: str, cfg: SimulationCfg) -> None:
+    def __init__(
+        self,
+        mj_model: mujoco.MjModel,
+        num_envs: int,
+        device: str,
+        cfg: SimulationCfg,
+        kernel_modules: tuple[str, ...] = (),
+    ) -> None:
+        """kernel_modules: the caller's warp modules that its substeps launch, compiled ahead with MuJoCo Warp's."""
         self.mj_model = mj_model
         self.num_envs = num_envs
         self.device = device
         self.cfg = cfg
         self.wp_device = wp.get_device(device)
         if cfg.preload_kernels:
-            preload_kernels(device)
+            preload_kernels(device, STEP_MODULES + kernel_modules)
         with wp.ScopedDevice(self.wp_device):
             self.model = mjw.put_model(mj_model)
             self.model.opt.warn_overflow = 0  # we poll data.overflow instead of printing from the device

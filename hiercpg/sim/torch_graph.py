@@ -19,7 +19,7 @@ from typing import Any
 
 import torch
 
-from hiercpg.cli import warn
+from hiercpg.log import warn
 
 
 class TorchGraph:

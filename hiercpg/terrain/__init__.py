@@ -1,6 +1,6 @@
 """Terrain generation and exact height queries (flat ground, and the box curriculum of phase 2)."""
 
-from hiercpg.terrain.courses import TERRAIN_TYPES, CourseCfg, make_course, make_course_bank
+from hiercpg.terrain.courses import TERRAIN_TYPES, CourseCfg, load_course, make_course, make_course_bank
 from hiercpg.terrain.curriculum import CurriculumTerrain, CurriculumTerrainCfg
 from hiercpg.terrain.flat import FlatTerrain, FlatTerrainCfg
 
@@ -16,6 +16,7 @@ __all__ = [
     "FlatTerrainCfg",
     "Terrain",
     "TerrainCfg",
+    "load_course",
     "make_course",
     "make_course_bank",
 ]

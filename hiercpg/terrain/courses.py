@@ -8,8 +8,10 @@ can check heights, gap widths and step sizes directly.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -56,6 +58,10 @@ def _lerp(sizes: tuple[float, ...], difficulty: float) -> float:
     if len(sizes) < 2:
         raise ValueError(f"a difficulty range needs at least two sizes (got {sizes})")
     return float(np.interp(difficulty, np.linspace(0.0, 1.0, len(sizes)), sizes))
+
+
+CourseColumns = tuple[np.ndarray, list[tuple[str, float, float]]]
+"""A course's columns (C, 3: x start, left top, right top) and its segments' (type, x start, x end)."""
 
 
 def make_course(kind: str, difficulty: float, cfg: CourseCfg, rng: np.random.Generator) -> np.ndarray:
@@ -219,3 +225,17 @@ def course_from_segments(
     if not starts:
         raise ValueError("a course needs at least one segment with ground")
     return np.column_stack([np.array(starts), np.array(tops)]), spans
+
+
+def load_course(path: Path, column_length: float = CourseCfg.column_length, seed: int = 0) -> CourseColumns:
+    """Columns and segment spans of a course file (a JSON list of segments, SEGMENT_FIELDS); a ValueError with
+    one line for a missing or bad file."""
+    if not path.is_file():
+        raise ValueError(f"course file '{path}' does not exist")
+    try:
+        segments = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"course file '{path}' is not valid JSON: {error}") from None
+    if not isinstance(segments, list) or not segments:
+        raise ValueError(f"course file '{path}' must hold a non-empty JSON list of segments")
+    return course_from_segments(segments, column_length, np.random.default_rng(seed))

@@ -60,6 +60,11 @@ class CurriculumTerrainCfg:
     """If given, every env walks this one course (columns: x start, left top, right top) and there is no
     curriculum: the experiments' courses (hiercpg.terrain.courses.course_from_segments)."""
 
+    @classmethod
+    def on_course(cls, columns: np.ndarray) -> CurriculumTerrainCfg:
+        """Every env on this one course (columns (C, 3) of hiercpg.terrain.courses), no curriculum."""
+        return cls(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)
+
     def make(self, num_envs: int, device: str) -> CurriculumTerrain:
         return CurriculumTerrain(self, num_envs, device)
 

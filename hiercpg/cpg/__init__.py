@@ -9,7 +9,7 @@ The paper's pipeline (Sections II, III), per leg:
     joint targets = IK(foot_i)
 
 written once as Warp functions, so the same code runs inside the captured decimation graph on CUDA and
-on warp's CPU device. hiercpg.sim.actuation runs them at 1 kHz with the PD loop on the simulator's
+on warp's CPU device. hiercpg.cpg.actuation runs them at 1 kHz with the PD loop on the simulator's
 state. Legs are ordered FR, FL, RR, RL (Unitree's order) and each leg's foot target is expressed in its
 hip (abduction-joint) frame, axes parallel to the trunk.
 """

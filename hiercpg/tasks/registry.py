@@ -1,6 +1,7 @@
-"""Task registry: a name maps to (env class, env config factory, train config factory).
+"""Task registry: a name maps to (env factory, env config factory, train config factory).
 
-Factories build fresh frozen configs on every call, so no caller can change what another sees.
+Factories build fresh frozen configs on every call, so no caller can change what another sees. The built-in
+A1 tasks register when hiercpg.tasks is imported (which importing this module does first).
 """
 
 from __future__ import annotations
@@ -22,6 +23,18 @@ class Task:
     make_env_cfg: Callable[[], EnvCfg]
     make_train_cfg: Callable[[], TrainCfg]
     description: str = ""
+    env_factory: Callable[[EnvCfg, str], LeggedEnv] | None = None
+    """Builds the env from a config and a device (default: env_class(cfg, device)); hierarchical tasks hand
+    their env the frozen spinal actor this way (hiercpg.tasks.hierarchy)."""
+
+    def make_env(self, cfg: EnvCfg, device: str) -> LeggedEnv:
+        """The task's env for this config on this device."""
+        return self.env_factory(cfg, device) if self.env_factory is not None else self.env_class(cfg, device)
+
+    @property
+    def hierarchical(self) -> bool:
+        """Whether the task's policy is a descending policy over a frozen spinal one."""
+        return self.env_factory is not None
 
 
 _TASKS: dict[str, Task] = {}
@@ -36,17 +49,11 @@ def register(task: Task) -> None:
 
 def task_names() -> list[str]:
     """Registered task names, sorted."""
-    _load_builtin_tasks()
     return sorted(_TASKS)
 
 
 def get_task(name: str) -> Task:
     """The task of that name; a ValueError that lists the known tasks otherwise."""
-    _load_builtin_tasks()
     if name not in _TASKS:
         raise ValueError(f"unknown task '{name}'; known tasks: {', '.join(task_names())}")
     return _TASKS[name]
-
-
-def _load_builtin_tasks() -> None:
-    import hiercpg.tasks  # noqa: F401  (registers the A1 tasks)
