@@ -23,7 +23,7 @@ from hiercpg.cli import (  # noqa: E402
     one_line_errors,
     positive_int,
 )
-from hiercpg.delays import SENSOR_GROUPS, TRAINING_DELAY_GROUPS, randomised_delay  # noqa: E402
+from hiercpg.envs.delays import SENSOR_GROUPS, TRAINING_DELAY_GROUPS, randomised_delay  # noqa: E402
 from hiercpg.rl.checkpoints import (  # noqa: E402
     check_compatible,
     check_contract,

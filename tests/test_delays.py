@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from hiercpg.delays import DelayBuffer, DelayCfg, ObservationDelays, delay_columns
+from hiercpg.envs.delays import DelayBuffer, DelayCfg, ObservationDelays, delay_columns
 
 
 def test_a_delay_of_k_steps_returns_the_value_from_k_steps_ago() -> None:
@@ -128,7 +128,7 @@ def test_an_undelayed_share_of_episodes_draws_no_delay() -> None:
 
 
 def test_training_delay_randomisation_draws_a_delay_per_episode(cpu_device: str) -> None:
-    from hiercpg.delays import randomised_delay
+    from hiercpg.envs.delays import randomised_delay
     from hiercpg.envs.legged_env import LeggedEnv
     from tests.conftest import small_cfg
 

@@ -12,9 +12,9 @@ import torch
 
 from hiercpg.cpg import CpgCfg
 from hiercpg.cpg.actuation import PdGains
-from hiercpg.delays import DelayCfg
 from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
+from hiercpg.envs.delays import DelayCfg
 from hiercpg.envs.randomization import RandomizationCfg
 from hiercpg.envs.state import RobotState
 from hiercpg.sim import SimulationCfg

@@ -18,8 +18,8 @@ from tensordict import TensorDict
 
 from hiercpg.cpg import LEG_NAMES, LEG_SIDES, inverse_kinematics
 from hiercpg.cpg.actuation import CentralPatternGenerator
-from hiercpg.delays import ObservationDelays
 from hiercpg.envs.config import FALL_CAUSES, EnvCfg
+from hiercpg.envs.delays import ObservationDelays
 from hiercpg.envs.kernels import RESET_NOISE_COLUMNS, reset_noise_scale, reset_pose
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.randomization import DomainRandomizer

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from hiercpg.cli import fail, one_line_errors, positive_int, print_row
-from hiercpg.delays import delay_columns
+from hiercpg.envs.delays import delay_columns
 from hiercpg.experiments.common import (
     PolicySource,
     add_compare_args,
