@@ -43,7 +43,7 @@ FRESH_CRITIC_WARMUP = 50
 FIRST_UPDATES_HELD = 2
 """Updates a trained actor is held for when it starts a new run with a trained critic: the optimiser is new either
 way, and Adam's first step moves every weight by the full learning rate (a KL of ~1 on a trained actor at the
-config's 1e-3, scripts/probes/first_update_kl.py); its moments and the KL-adaptive rate settle on the discarded
+config's 1e-3); its moments and the KL-adaptive rate settle on the discarded
 steps (two suffice: the probe's first kept update then stays at the schedule's KL, ~0.03)."""
 
 

@@ -128,27 +128,13 @@ def bench_env(env, steps: int) -> dict:
 def bench_physics_in_env(env, steps: int) -> dict:
     """Device time of the env's physics graph inside env.step with random actions: the engine's cost under
     the load the env makes (falls, resets, flailing legs need more solver iterations than standing robots)."""
-    physics = env.sim.step
     on_gpu = env.device.startswith("cuda")
     spans = []
-
-    def timed_physics() -> None:  # CUDA events: timing without waiting for the GPU inside the step
-        if not on_gpu:
-            start = time.perf_counter()
-            physics()
-            spans.append(time.perf_counter() - start)
-            return
-        begin, end = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
-        begin.record()
-        physics()
-        end.record()
-        spans.append((begin, end))
-
-    env.sim.step = timed_physics
+    env.sim.time_steps(spans)
     try:
         _time_steps(_random_action_step(env), steps, env.device)
     finally:
-        del env.sim.step  # the instance attribute; the class's method again
+        env.sim.time_steps(None)
     timed = spans[-steps:]
     seconds = sum(b.elapsed_time(e) / 1e3 for b, e in timed) if on_gpu else sum(timed)
     return _row("physics_in_env", env, steps * env.num_envs / seconds, graph=env.sim.uses_graph)
@@ -170,13 +156,7 @@ def bench_train(env, train_cfg, task: str, iterations: int) -> dict:
 
     runner = Runner(env, train_cfg.to_rsl_rl(), task, log_dir=None, device=env.device)
     split = []
-    log = runner.logger.log
-
-    def keep_times(**kwargs: object) -> None:
-        split.append((kwargs["collect_time"], kwargs["learn_time"]))
-        log(**kwargs)
-
-    runner.logger.log = keep_times
+    runner.logger.after_log.append(lambda entry: split.append((entry["collect_time"], entry["learn_time"])))
     runner.learn(1)  # warm-up: allocations and first launches
     _sync(env.device)
     split.clear()

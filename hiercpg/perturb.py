@@ -1,6 +1,6 @@
 """Perturbed robots for sim-to-sim: a preset changes the compiled MuJoCo model and the PD gains.
 
-The robust-transfer presets of the issue "Beyond the paper": masses +-15 %, friction 0.5-1.25, joint
+The robust-transfer presets: masses +-15 %, friction 0.5-1.25, joint
 damping and armature added, PD gains +-20 %. Applied to a CPU MuJoCo model (hiercpg.sim2sim --perturb).
 """
 

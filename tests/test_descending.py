@@ -191,7 +191,7 @@ def test_a_box_pool_over_the_columns_robots_reach_steps_the_same_as_the_full_one
     spinal_file: Path, cpu_device: str
 ) -> None:
     """Boxes no robot touches only cost broadphase work: the default 7 columns a side (robots touch columns 0-5
-    of the window, scripts/probes/box_reach.py), also under the primitive box-box test, step bit for bit as
+    of the window), also under the primitive box-box test, step bit for bit as
     12 columns under GJK/EPA do; 2 columns leave the front feet over the pit, which this comparison sees."""
 
     def trajectory(window_columns: int, native_ccd: bool) -> torch.Tensor:

@@ -58,12 +58,12 @@ def _gap(a: torch.Tensor, b: torch.Tensor) -> float:
 @pytest.mark.gpu
 @pytest.mark.parametrize("compile_mode", ["off", "cuda"])
 def test_captured_env_step_matches_the_uncaptured_step(compile_mode: str) -> None:
-    # MuJoCo Warp's contact and constraint accumulation is not bitwise deterministic (on an H100 joint
-    # velocities of two runs drifted by ~2e-3 after 30 steps), so the captured env is held to the spread
+    # MuJoCo Warp's contact and constraint accumulation is not bitwise deterministic on a GPU (joint
+    # velocities of two runs drift by ~1e-3 within 30 steps), so the captured env is held to the spread
     # of two uncaptured envs, not to bitwise equality. Those run the same blocks, compiled with "cuda":
-    # inductor's fused kernels round unlike eager torch, and contacts grew that into a 2.1e-3 gap within 30
-    # steps (an H200, session 24, while two eager envs agreed to 1e-6), so eager references would test the
-    # compiler's rounding, not the capture; tests/test_compiled_step.py holds compiled to eager.
+    # inductor's fused kernels round unlike eager torch, and contacts grow that into a gap of that size, so
+    # eager references would test the compiler's rounding, not the capture; tests/test_compiled_step.py
+    # holds compiled to eager.
     uncaptured, twin = _deterministic_env(False, compile_mode), _deterministic_env(False, compile_mode)
     captured = _deterministic_env(True, compile_mode)  # replayed graphs of the same blocks
     generator = torch.Generator(device="cuda").manual_seed(0)

@@ -45,8 +45,7 @@ class DescendingEnvCfg(EnvCfg):
     sim: SimulationCfg = field(default_factory=lambda: SimulationCfg(nconmax=64, njmax=192, native_ccd=False))
     """Box terrain: up to ~50 broadphase pairs per world next to risers (nconmax=24 overflowed on the
     courses); 15 contacts and 60 constraint rows per world measured at most (fallen robots included). The
-    trunk meets the boxes by MuJoCo's primitive box-box test, so no GJK/EPA kernel runs (env step +3.5 % on an
-    H200, docs/results.md, session 36)."""
+    trunk meets the boxes by MuJoCo's primitive box-box test, so no GJK/EPA kernel runs."""
     offsets: OffsetCfg = field(default_factory=OffsetCfg)
     spinal_checkpoint: str = str(committed_policy("a1_spinal"))
     """The phase-1 actor (an exported actor file or a training checkpoint of a1_spinal)."""

@@ -24,8 +24,8 @@ class PpoCfg:
     use_clipped_value_loss: bool = True
     class_name: str = "hiercpg.rl.ppo:GraphedPPO"
     """rsl_rl's PPO with an update that reads the GPU once, not ~5 times per minibatch, and replays each
-    minibatch's step as one CUDA graph (same arithmetic; hiercpg/rl/ppo.py; 1.3-1.4x end to end at 4096
-    envs, docs/results.md); "hiercpg.rl.ppo:SyncFreePPO" without the graph, "PPO" for rsl_rl's own."""
+    minibatch's step as one CUDA graph (same arithmetic; hiercpg/rl/ppo.py); "hiercpg.rl.ppo:SyncFreePPO"
+    without the graph, "PPO" for rsl_rl's own."""
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,8 @@ class DeviceLogger(Logger):
         super().__init__(*args, **kwargs)
         self.before_log: Callable[[], None] | None = None
         """Called at the start of every log() (the runner polls the env's warnings there)."""
+        self.after_log: list[Callable[[dict], None]] = []
+        """Called after every log() with its keyword arguments (the iteration's times, losses, ...)."""
         self._step_ended: list[torch.Tensor] = []
         self._step_returns: list[torch.Tensor] = []
         self._step_lengths: list[torch.Tensor] = []
@@ -58,6 +60,8 @@ class DeviceLogger(Logger):
         self._flush_episodes()
         self._flush_step_logs()
         super().log(*args, **kwargs)
+        for hook in list(self.after_log):
+            hook(kwargs)
 
     def _flush_episodes(self) -> None:
         """The iteration's finished episodes into rewbuffer/lenbuffer, step by step, env by env (two syncs)."""

@@ -146,7 +146,7 @@ class GraphedPPO(SyncFreePPO):
     def act(self, obs: TensorDict) -> torch.Tensor:
         # Without autograd, whoever calls: the actor keeps its last distribution, so a rollout step with
         # autograd on would keep the parameters' gradient accumulators alive on the caller's stream, and
-        # capturing a backward pass through them on our side stream fails (on an H100, session 10).
+        # capturing a backward pass through them on our side stream fails.
         with torch.no_grad():
             return super().act(obs)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import enum
+import functools
 import json
 import time
 from pathlib import Path
@@ -12,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import torch
 from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils import resolve_callable
 
 from hiercpg.rl.checkpoints import (
     CheckpointError,
@@ -39,6 +41,9 @@ class Runner(OnPolicyRunner):
         launch_time: float | None = None,
     ) -> None:
         self.task = task
+        ppo_class = with_update_hooks(resolve_callable(train_cfg["algorithm"]["class_name"]))
+        algorithm = dict(train_cfg["algorithm"], class_name=ppo_class)
+        train_cfg = {**train_cfg, "algorithm": algorithm}
         if train_cfg.get("tf32") and device.startswith("cuda"):
             torch.set_float32_matmul_precision("high")  # TF32 for the MLPs' matmuls (process-wide)
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
@@ -53,41 +58,17 @@ class Runner(OnPolicyRunner):
             device=self.device,
         )
         self.logger.before_log = env.poll_overflow
-        self._keep_std_in_range()
         if launch_time is not None:
             self._report_first_iteration(launch_time)
 
     def _report_first_iteration(self, launch_time: float) -> None:
         """Print, once, how long after launch the first iteration finished (compile time included)."""
-        log = self.logger.log
 
-        def log_once(*args: object, **kwargs: object) -> None:
-            log(*args, **kwargs)
+        def report(_: dict) -> None:
             print(f"hiercpg: first iteration finished {time.time() - launch_time:.1f} s after launch", flush=True)
-            self.logger.log = log
+            self.logger.after_log.remove(report)
 
-        self.logger.log = log_once
-
-    def _keep_std_in_range(self) -> None:
-        """After every PPO update, clamp the action-std parameter itself into its range.
-
-        rsl_rl clamps the parameter when it builds the distribution, which passes no gradient: a parameter
-        pushed past the cap by the entropy bonus stays there for good (7 of 8 of the first descending
-        policy's stds sat at 1.001-1.003). Projecting the parameter keeps the gradient alive at the cap.
-        """
-        distribution = self.alg.actor.distribution
-        update = self.alg.update
-
-        def update_and_project() -> dict:
-            losses = update()
-            with torch.no_grad():
-                if distribution.std_type == "scalar":
-                    distribution.std_param.clamp_(*distribution.std_range)
-                else:
-                    distribution.log_std_param.clamp_(*distribution.log_std_range)
-            return losses
-
-        self.alg.update = update_and_project
+        self.logger.after_log.append(report)
 
     def save(self, path: str, infos: dict | None = None) -> None:
         """Save models, optimizer and iteration; the write is atomic."""
@@ -132,23 +113,37 @@ class Runner(OnPolicyRunner):
     def hold_actor(self, iterations: int) -> None:
         """For the next `iterations` PPO updates, put the actor's weights back after each update, so only the
         critic learns: a fresh critic's first advantages are noise that would drag a trained actor off."""
-        params = list(self.alg.actor.parameters())
-        update = self.alg.update
-        left = iterations
+        self.alg.held_actor_updates = iterations
 
-        def update_critic_only() -> dict:
-            nonlocal left
-            if left <= 0:
-                return update()
-            kept = [p.detach().clone() for p in params]
-            losses = update()
-            with torch.no_grad():
-                for param, value in zip(params, kept, strict=True):
-                    param.copy_(value)
-            left -= 1
-            return losses
 
-        self.alg.update = update_critic_only
+class _UpdateHooks:
+    """What the runner adds to every PPO update, mixed into the run's PPO class (with_update_hooks)."""
+
+    held_actor_updates = 0
+    """Updates left in which the actor's weights are put back afterwards (Runner.hold_actor)."""
+
+    def update(self) -> dict:
+        held = self.held_actor_updates > 0
+        kept = [p.detach().clone() for p in self.actor.parameters()] if held else []
+        losses = super().update()
+        with torch.no_grad():
+            # rsl_rl clamps the std when it builds the distribution, which passes no gradient: a parameter pushed
+            # past the cap by the entropy bonus would stay there for good. Project the parameter itself.
+            distribution = self.actor.distribution
+            if distribution.std_type == "scalar":
+                distribution.std_param.clamp_(*distribution.std_range)
+            else:
+                distribution.log_std_param.clamp_(*distribution.log_std_range)
+            for param, value in zip(self.actor.parameters(), kept, strict=False):  # a held update: as it was
+                param.copy_(value)
+        self.held_actor_updates -= int(held)
+        return losses
+
+
+@functools.cache
+def with_update_hooks(ppo_class: type) -> type:
+    """ppo_class with the runner's update hooks: a subclass, made once per class."""
+    return type(f"{ppo_class.__name__}WithUpdateHooks", (_UpdateHooks, ppo_class), {})
 
 
 def _load_same_shapes(module: torch.nn.Module, state: dict[str, torch.Tensor], name: str, source: str) -> None:

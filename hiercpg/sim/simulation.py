@@ -12,6 +12,7 @@ from __future__ import annotations
 import gc
 import os
 import sys
+import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -183,6 +184,7 @@ class Simulation:
         self.device = device
         self.cfg = cfg
         self.wp_device = wp.get_device(device)
+        self._step_spans: list | None = None
         if cfg.preload_kernels:
             preload_kernels(device, STEP_MODULES + kernel_modules)
         with wp.ScopedDevice(self.wp_device):
@@ -298,8 +300,27 @@ class Simulation:
         """Whether step() replays a captured graph."""
         return self._graph is not None
 
+    def time_steps(self, spans: list | None) -> None:
+        """Record each step() from now on into spans (None: stop): a (start, end) pair of CUDA events on a GPU,
+        which time the work without waiting for it, or the seconds it took on the CPU (the bench's hook)."""
+        self._step_spans = spans
+
     def step(self) -> None:
         """Advance all worlds by one policy step (the substeps given to set_substeps)."""
+        if self._step_spans is None:
+            self._step()
+        elif self.wp_device.is_cuda:
+            begin, end = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
+            begin.record()
+            self._step()
+            end.record()
+            self._step_spans.append((begin, end))
+        else:
+            start = time.perf_counter()
+            self._step()
+            self._step_spans.append(time.perf_counter() - start)
+
+    def _step(self) -> None:
         if self._substeps is None:
             raise RuntimeError("Simulation.set_substeps() must be called before step()")
         if self._graph is not None:

@@ -1,17 +1,18 @@
 """Phase 2 (Sections III-B, III-C): the descending policy (x_off, z_off of 4 legs) over the frozen spinal
 policy, on curriculum terrain of stairs up and down, platforms, gaps and uneven ground.
 
-Table I's phase-2 rewards, with what the paper leaves open chosen as follows (each choice's evidence is in
-docs/results.md):
+Table I's phase-2 rewards; what the paper leaves open is chosen as follows, each for the reason given (the
+previous recipe, a1_descending_climb, is this one without the last three items):
 - offsets x_off in +-0.12 m and z_off in -0.08 .. +0.20 m, action 0 = no offset, action scale 0.5: with
   +-0.1 m the swing foot peaks 0.17 m above the stance plane, short of an 18 cm riser plus the foot;
 - the action penalty at 0.5 dt on the unit action (at the paper's 0.001 dt the offsets stay on flat ground);
 - the height map from 0.3 m behind the trunk centre (the hind feet see the step they stand on) to 0.8 m
-  ahead (the paper's reach: 0.4 s of preview at 2 m/s), 0.05 m apart, and the heading error, so that the
-  policy can hold the course's direction over a 45 s course;
-- platform levels 0.04 m apart from 0.25 to 0.45 m (the paper's 0.30 m box lies between the fourth and the
-  fifth), 1.24 m long, on twice the envs of any other type; stairs to 0.22 m risers;
-- commands drawn towards both ends of 0.5 .. 2.0 m/s, where the failures were.
+  ahead (the paper's reach: 0.4 s of preview at 2 m/s, where 0.5 m gave 0.25 s);
+- the heading error in the observation: without it neither policy can hold the course's direction, and a
+  trial at 0.5 m/s walks ~43 s on a 4 m wide walkway;
+- platform levels 0.04 m apart from 0.25 to 0.45 m, 1.24 m long (the paper course's box), on twice the envs
+  of any other type, where the previous recipe's levels stalled at 0.30-0.35 m; stairs to 0.22 m risers;
+  commands drawn towards both ends of 0.5 .. 2.0 m/s, where most course trials failed.
 """
 
 from __future__ import annotations

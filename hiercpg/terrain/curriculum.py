@@ -42,7 +42,7 @@ class CurriculumTerrainCfg:
     window_columns: int = 7
     """Columns placed around each robot (from window_behind metres behind the trunk: at least 0.86 m ahead).
     Every box is a broadphase pair with each robot geom at every substep, touched or not; the robots touch
-    columns 0-5 (scripts/probes/box_reach.py), and 7 steps bit for bit as 12 did (tests/test_descending.py)."""
+    columns 0-5, and 7 steps bit for bit as 12 did (tests/test_descending.py)."""
     window_behind: float = 1.0
     half_width: float = 2.0
     """Lateral half-width of the walkway [m]; each column is two boxes of this width."""
