@@ -73,6 +73,10 @@ class DescendingEnv(LeggedEnv):
         self.spinal_actor = load_spinal_actor(self._obs, self.spinal_map.size, policy_contract(self.spinal_map, None))
         self.spinal_actor.requires_grad_(False)
 
+    def policy_contract(self) -> dict:
+        """The descending policy's: its action map and the height scan."""
+        return policy_contract(self.offset_map, self.cfg.height_scan)
+
     def _apply_actions(self, actions: torch.Tensor) -> None:
         """The frozen spinal actor sets mu, nu; the learned raw output (N, 8) sets x_off, z_off."""
         # no_grad, not inference_mode: torch.compile of this block fails under inference_mode in PyTorch 2.11 (the

@@ -54,6 +54,8 @@ class LeggedEnv(VecEnv):
     """A1 with a CPG spinal controller; actions are the spinal CPG parameters (mu, nu) of 4 legs."""
 
     num_actions = 8
+    offset_map: ActionMap | None = None
+    """The descending policy's action map (hierarchical envs); None in phase 1."""
 
     def __init__(self, cfg: EnvCfg, device: str) -> None:
         if cfg.num_envs < 1:
@@ -76,8 +78,6 @@ class LeggedEnv(VecEnv):
         self.cpg = CentralPatternGenerator(self.num_envs, cfg.cpg, cfg.pd, physics_dt, cfg.decimation, device)
         rhythm = rhythm_blocks(cfg.cpg.amplitude_range, cfg.cpg.frequency_range_hz)
         self.spinal_map = ActionMap(rhythm, cfg.action_scale).to(device)
-        self.offset_map: ActionMap | None = None
-        """The descending policy's action map (hierarchical envs); None in phase 1."""
         self.default_joint_pos = self._nominal_joint_pos()
         self._foot_sensor_cols = foot_sensor_columns(self.sim.sensor_slice)
         self._trunk_contact_col = self.sim.sensor_slice("trunk_contact").start
@@ -97,14 +97,12 @@ class LeggedEnv(VecEnv):
         commands = cfg.commands
         ranges = torch.tensor([commands.vx_range, commands.vy_range, commands.yaw_rate_range], device=device)
         self._command_low, self._command_span = ranges[:, 0], ranges[:, 1] - ranges[:, 0]
-        self._overflow_seen = torch.zeros((), dtype=torch.int32, device=device)
-        """OR of the MJWarp buffer-overflow bits since the last poll_overflow()."""
+        self._overflow_seen = torch.zeros((), dtype=torch.int32, device=device)  # overflow bits since the last poll
         self._overflow_poll_steps = max(1, round(1.0 / self.dt))
         self.total_steps = 0
         self.recorder = None
         """Optional hiercpg.video.EnvRecorder, called after every step."""
-        self.episode_counts = torch.zeros(2, device=device)
-        """Episodes ended and, of those, falls, since the env was built (for end-of-run summaries)."""
+        self.episode_counts = torch.zeros(2, device=device)  # episodes ended and falls since construction
         self._scan_points_b = None
         self._no_scan = torch.zeros(n, 0, device=device)
         if cfg.height_scan is not None:
@@ -267,10 +265,8 @@ class LeggedEnv(VecEnv):
         return self.terrain.scan(self.sim.qpos, self._scan_points_b)
 
     def poll_overflow(self) -> None:
-        """Warn about the MJWarp buffer overflows seen since the last poll, naming the sizes to raise.
-
-        One host sync: the step polls once per second of env time, the training runner once per iteration.
-        """
+        """Warn about the MJWarp buffer overflows seen since the last poll (one host sync; the step polls once per
+        second of env time, the runner once per iteration), naming the sizes to raise."""
         bits = int(self._overflow_seen.item())
         self._overflow_seen.zero_()
         if bits:
@@ -306,8 +302,7 @@ class LeggedEnv(VecEnv):
 
     def policy_contract(self) -> dict:
         """What this env's learned policy was trained against beyond the sizes (policy_contract())."""
-        learned = self.offset_map if self.offset_map is not None else self.spinal_map
-        return policy_contract(learned, self.cfg.height_scan)
+        return policy_contract(self.spinal_map, self.cfg.height_scan)
 
     def training_state(self) -> dict[str, torch.Tensor]:
         """Env state that training depends on and a resumed run must continue (the terrain levels)."""

@@ -267,8 +267,7 @@ class Simulation:
         self._graph = self._capture(substeps)
 
     def _capture(self, launches: Callable[[], None]) -> wp.Graph | None:
-        """Compile `launches`' kernels ahead (SimulationCfg.preload_kernels), run it once eagerly (compiling
-        whatever is left), then capture it into a graph if possible."""
+        """Compile `launches`' kernels ahead, run it once eagerly (compiling the rest), then capture it if possible."""
         with wp.ScopedDevice(self.wp_device):
             if self.cfg.preload_kernels:
                 try:
@@ -383,13 +382,11 @@ class Simulation:
         return slice(adr, adr + int(self.mj_model.sensor_dim[sid]))
 
     def solver_iterations_per_world(self) -> float:
-        """Mean constraint-solver iterations of the last substep per world (synchronizes the device): what
-        the physics' cost depends on besides the contact count."""
+        """Mean constraint-solver iterations of the last substep per world (synchronizes the device)."""
         return float(np.asarray(self.data.solver_niter.numpy()).mean())
 
     def solver_iterations_most(self) -> int:
-        """The most constraint-solver iterations any world took in the last substep (synchronizes the
-        device): on a GPU the solver loop runs that many for the whole batch."""
+        """The most solver iterations any world took in the last substep: on a GPU the whole batch's (syncs)."""
         return int(np.asarray(self.data.solver_niter.numpy()).max())
 
     def contacts_per_world(self) -> float:
