@@ -9,16 +9,18 @@ LAUNCHED = time.time()  # before the heavy imports: the cold-start figure counts
 import argparse  # noqa: E402
 import contextlib  # noqa: E402
 import dataclasses  # noqa: E402
+import json  # noqa: E402
 import signal  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import TYPE_CHECKING  # noqa: E402
 
-from hiercpg import LOGS_DIR  # noqa: E402
+from hiercpg import LOGS_DIR, overrides  # noqa: E402
 from hiercpg.cli import (  # noqa: E402
     ArgumentParser,
     UsageError,
+    add_config_overrides,
     add_legged_gym_args,
-    add_solver_iterations_arg,
+    config_overrides,
     nonnegative_float,
     one_line_errors,
     positive_int,
@@ -106,7 +108,7 @@ def main(argv: list[str] | None = None) -> Path | None:
         choices=("on", "off"),
         help="replay the env's torch blocks as CUDA graphs (SimulationCfg.capture_env_step; default: the task's)",
     )
-    add_solver_iterations_arg(parser, "the run's env")
+    add_config_overrides(parser)
     parser.add_argument(
         "--ppo",
         metavar="CLASS",
@@ -141,7 +143,8 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         from hiercpg.video import require_video_support
 
         require_video_support()
-    env_cfg, train_cfg = task.make_env_cfg(), task.make_train_cfg()
+    items = overrides.split(config_overrides(args), ["env", "train"])
+    env_cfg, train_cfg = task.make_env_cfg(), overrides.apply(task.make_train_cfg(), items["train"])
     rank = rank_setup(args.distributed, args.device, train_cfg.seed if args.seed is None else args.seed)
     if args.distributed:
         configure_nccl()
@@ -149,7 +152,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     on_cpu = device == "cpu"
     num_envs = args.num_envs or (train_cfg.cpu_num_envs if on_cpu else env_cfg.num_envs)
     max_iterations = args.max_iterations or (train_cfg.cpu_max_iterations if on_cpu else train_cfg.max_iterations)
-    env_cfg = _env_cfg_from_flags(args, dataclasses.replace(env_cfg, num_envs=num_envs), task)
+    env_cfg = _env_cfg_from_flags(args, dataclasses.replace(env_cfg, num_envs=num_envs), task, items["env"])
     train_cfg = dataclasses.replace(
         train_cfg,
         algorithm=_algorithm_from_flags(args, train_cfg.algorithm),
@@ -247,20 +250,18 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     return run_dir
 
 
-def _env_cfg_from_flags(args: argparse.Namespace, env_cfg: EnvCfg, task: Task) -> EnvCfg:
-    """The task's env config with what the flags change (spinal actor, env step, solver cap, sensor delays)."""
-    if args.spinal_checkpoint:
-        if not task.hierarchical:
-            raise UsageError(f"--spinal_checkpoint applies to hierarchical tasks, not to task '{task.name}'")
-        env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
-    sim = env_cfg.sim
-    if args.compile_env_step is not None:
-        sim = dataclasses.replace(sim, compile_env_step=args.compile_env_step)
-    if args.capture_env_step is not None:
-        sim = dataclasses.replace(sim, capture_env_step=args.capture_env_step == "on")
-    if args.solver_iterations is not None:
-        sim = dataclasses.replace(sim, solver_iterations=args.solver_iterations)
-    env_cfg = dataclasses.replace(env_cfg, sim=sim)
+def _env_cfg_from_flags(args: argparse.Namespace, env_cfg: EnvCfg, task: Task, items: list[str]) -> EnvCfg:
+    """The task's env config with what the flags (spinal actor, env step, sensor delays) and the env's
+    override items change."""
+    if args.spinal_checkpoint and not task.hierarchical:
+        raise UsageError(f"--spinal_checkpoint applies to hierarchical tasks, not to task '{task.name}'")
+    flags = {
+        "spinal_checkpoint": args.spinal_checkpoint,
+        "sim.compile_env_step": args.compile_env_step,
+        "sim.capture_env_step": None if args.capture_env_step is None else args.capture_env_step == "on",
+    }
+    flag_items = [f"{field}={json.dumps(value)}" for field, value in flags.items() if value is not None]
+    env_cfg = overrides.apply(env_cfg, flag_items + items)
     if args.randomize_delay_undelayed_share and args.randomize_delay_ms is None:
         raise UsageError("--randomize_delay_undelayed_share applies with --randomize_delay_ms")
     if args.randomize_delay_ms is not None:
@@ -282,10 +283,8 @@ def _algorithm_from_flags(args: argparse.Namespace, algorithm: PpoCfg) -> PpoCfg
 
     if args.ppo is not None:
         check_ppo_class(args.ppo)
-        algorithm = dataclasses.replace(algorithm, class_name=args.ppo)
-    if args.entropy_coef is not None:
-        algorithm = dataclasses.replace(algorithm, entropy_coef=args.entropy_coef)
-    return algorithm
+    flags = {"class_name": args.ppo, "entropy_coef": args.entropy_coef}
+    return overrides.apply(algorithm, [f"{k}={json.dumps(v)}" for k, v in flags.items() if v is not None])
 
 
 def _critic_warmup_from_flags(args: argparse.Namespace) -> int:

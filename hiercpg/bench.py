@@ -45,8 +45,8 @@ import mujoco
 import torch
 import torch._inductor.config as inductor_config
 
-from hiercpg import ROOT_DIR
-from hiercpg.cli import ArgumentParser, add_solver_iterations_arg, fail, first_line, positive_int
+from hiercpg import ROOT_DIR, overrides
+from hiercpg.cli import ArgumentParser, add_config_overrides, config_overrides, fail, first_line, positive_int
 from hiercpg.log import warn
 
 VARIANTS = {"eager": (False, False), "captured": (True, False), "compiled": (True, True)}
@@ -234,11 +234,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         type=positive_int,
         help="contacts one contact sensor may match per world (SimulationCfg; default: the model's 64)",
     )
-    parser.add_argument("--nconmax", type=positive_int, help="MuJoCo Warp contacts per world (default: the task's)")
-    parser.add_argument(
-        "--njmax", type=positive_int, help="MuJoCo Warp constraint rows per world (default: the task's)"
-    )
-    add_solver_iterations_arg(parser, "every row's engine")
+    add_config_overrides(parser)
     parser.add_argument(
         "--native_ccd",
         choices=["on", "off"],
@@ -288,28 +284,35 @@ def main(argv: list[str] | None = None) -> list[dict]:
     variants = args.variants or (list(VARIANTS) if on_gpu else ["eager"])
     rows = []
     row_out = sys.stdout  # the rows only: what the measured code prints (rsl_rl's model summaries) goes to stderr
-    sim_overrides = {}  # SimulationCfg fields the flags change, also written into every row
-    if args.contact_sensor_maxmatch:
-        sim_overrides["contact_sensor_maxmatch"] = args.contact_sensor_maxmatch
-    if args.sensors_every_substep:
-        sim_overrides["sensors_every_substep"] = True
-    if args.native_ccd:
-        sim_overrides["native_ccd"] = args.native_ccd == "on"
     if args.window_columns and not hasattr(task.make_env_cfg().terrain, "window_columns"):
         fail(f"--window_columns: task '{task.name}' has no box terrain")
-    for name in ("nconmax", "njmax", "solver_iterations"):  # every row's engine, the raw rows' too
+    flags = {  # the bench's own flags as config fields, also written into every row
+        "sim.contact_sensor_maxmatch": args.contact_sensor_maxmatch,
+        "sim.sensors_every_substep": args.sensors_every_substep or None,
+        "sim.native_ccd": None if args.native_ccd is None else args.native_ccd == "on",
+        "terrain.window_columns": args.window_columns,
+        "spinal_checkpoint": args.spinal_checkpoint,
+    }
+    flags = {field: value for field, value in flags.items() if value is not None}
+    items = [f"{field}={json.dumps(value)}" for field, value in flags.items()] + config_overrides(args)
+    try:
+        overrides.apply(task.make_env_cfg(), items)  # every row's engine (the raw rows' too): refused before any
+    except ValueError as error:
+        fail(str(error))
+    row_flags = {field.rpartition(".")[2]: value for field, value in flags.items() if field != "spinal_checkpoint"}
+    for name in ("nconmax", "njmax"):
         if getattr(args, name):
-            sim_overrides[name] = getattr(args, name)
+            row_flags[name] = getattr(args, name)
+    if args.solver_iterations:  # under its own name: "solver_iterations" is the measured mean of the rows
+        row_flags["solver_iterations_cap"] = args.solver_iterations
+    if args.overrides:
+        row_flags["overrides"] = list(args.overrides)
+    if inductor:
+        row_flags["inductor"] = inductor
 
     with contextlib.redirect_stdout(sys.stderr), inductor_config.patch(inductor):
-        for row in _measured_rows(task, device, sizes, steps, variants, sim_overrides, args):
-            # The cap under its own name: "solver_iterations" is the measured mean of the rows that read it.
-            flags = {("solver_iterations_cap" if k == "solver_iterations" else k): v for k, v in sim_overrides.items()}
-            if inductor:
-                flags["inductor"] = inductor
-            if args.window_columns:
-                flags["window_columns"] = args.window_columns
-            rows.append({"task": task.name, "device": card, **flags, **row})
+        for row in _measured_rows(task, device, sizes, steps, variants, items, args):
+            rows.append({"task": task.name, "device": card, **row_flags, **row})
             _emit(rows[-1], args.json, row_out)
     return rows
 
@@ -335,7 +338,7 @@ def inductor_options(items: list[str]) -> dict:
     return options
 
 
-def _measured_rows(task, device: str, sizes: list[int], steps: int, variants: list[str], sim_overrides: dict, args):
+def _measured_rows(task, device: str, sizes: list[int], steps: int, variants: list[str], items: list[str], args):
     """Every row, in the order it is measured (raw, physics, then env, physics_in_env and train per variant).
 
     A variant that raises (a compile that fails at run time, say) gives one row with its error in place of its
@@ -343,7 +346,7 @@ def _measured_rows(task, device: str, sizes: list[int], steps: int, variants: li
     for num_envs in sizes:
         baseline: dict = {}  # the raw engine's rows, measured once per size in the first variant's env
         for variant in variants:
-            rows = _variant_rows(task, device, num_envs, steps, variant, sim_overrides, args, baseline)
+            rows = _variant_rows(task, device, num_envs, steps, variant, items, args, baseline)
             try:
                 yield from rows
             except RuntimeError as error:
@@ -355,22 +358,16 @@ def _measured_rows(task, device: str, sizes: list[int], steps: int, variants: li
         yield bench_cold_start(task.name, sizes[0], device)
 
 
-def _variant_rows(task, device: str, num_envs: int, steps: int, variant: str, sim_overrides: dict, args, baseline):
+def _variant_rows(task, device: str, num_envs: int, steps: int, variant: str, items: list[str], args, baseline):
     """The rows of one env variant (and, into `baseline`, the raw engine's, if no variant measured them yet)."""
     from hiercpg.terrain.flat import FlatTerrain
 
     capture, compile_blocks = VARIANTS[variant]
-    env_cfg = task.make_env_cfg()
+    env_cfg = overrides.apply(task.make_env_cfg(), items)
     sim = dataclasses.replace(
-        env_cfg.sim, capture_env_step=capture, compile_env_step="always" if compile_blocks else "off", **sim_overrides
+        env_cfg.sim, capture_env_step=capture, compile_env_step="always" if compile_blocks else "off"
     )
     env_cfg = dataclasses.replace(env_cfg, num_envs=num_envs, sim=sim)
-    if args.window_columns:
-        env_cfg = dataclasses.replace(
-            env_cfg, terrain=dataclasses.replace(env_cfg.terrain, window_columns=args.window_columns)
-        )
-    if args.spinal_checkpoint:
-        env_cfg = dataclasses.replace(env_cfg, spinal_checkpoint=args.spinal_checkpoint)
     env = task.make_env(env_cfg, device)
     if not baseline:  # the same engine baselines for every env variant
         baseline["raw"] = bench_raw(env, steps)

@@ -88,13 +88,29 @@ def positive_float(text: str) -> float:
     return value
 
 
-def add_solver_iterations_arg(parser: argparse.ArgumentParser, applies_to: str) -> None:
-    """--solver_iterations N, the same flag in every tool (SimulationCfg.solver_iterations)."""
+def add_config_overrides(parser: argparse.ArgumentParser) -> None:
+    """The one way every tool changes a task's config: dotted FIELD=VALUE overrides (hiercpg.overrides), and the
+    engine sizes a warning may name as flags of their own (--nconmax, --njmax, --solver_iterations)."""
+    parser.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="FIELD=VALUE",
+        help="config overrides, e.g. sim.solver_iterations=2 terrain.courses.platform_columns=4 (train.py also "
+        "takes train.* fields)",
+    )
+    parser.add_argument("--nconmax", type=positive_int, help="MuJoCo Warp contacts per world (sim.nconmax)")
+    parser.add_argument("--njmax", type=positive_int, help="MuJoCo Warp constraint rows per world (sim.njmax)")
     parser.add_argument(
         "--solver_iterations",
         type=positive_int,
-        help=f"cap on the constraint solver's iterations per substep, {applies_to} (default: the MJCF's 10)",
+        help="cap on MuJoCo's constraint-solver iterations (sim.solver_iterations; default: the MJCF's 10)",
     )
+
+
+def config_overrides(args: argparse.Namespace) -> list[str]:
+    """The override items of add_config_overrides' flags, the engine flags first."""
+    engine = [f"sim.{name}={getattr(args, name)}" for name in ("nconmax", "njmax", "solver_iterations")]
+    return [item for item in engine if not item.endswith("=None")] + list(args.overrides)
 
 
 def add_legged_gym_args(parser: argparse.ArgumentParser, training: bool = True) -> None:

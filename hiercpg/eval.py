@@ -17,10 +17,11 @@ import functools
 
 import torch
 
-from hiercpg import committed_policy
+from hiercpg import committed_policy, overrides
 from hiercpg.cli import (
     ArgumentParser,
-    add_solver_iterations_arg,
+    add_config_overrides,
+    config_overrides,
     fail,
     one_line_errors,
     positive_float,
@@ -89,7 +90,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
     parser.add_argument("--json", action="store_true", help="one JSON object per row")
     parser.add_argument("--seed", type=int, default=0, help="seed of the starts and observation noise")
-    add_solver_iterations_arg(parser, "as train.py's")
+    add_config_overrides(parser)
     args = parser.parse_args(argv)
     if not 0 <= args.warmup < args.duration:
         fail(f"--warmup ({args.warmup}) must be in [0, --duration ({args.duration}))")
@@ -109,9 +110,8 @@ def _evaluate(args) -> list[dict]:
     rows = []
     actor = None
     for vx in args.vx:
-        cfg = eval_env_cfg(task.make_env_cfg(), args.num_envs, vx, args.duration)
-        if args.solver_iterations is not None:
-            cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, solver_iterations=args.solver_iterations))
+        base = overrides.apply(task.make_env_cfg(), overrides.split(config_overrides(args), ["env"])["env"])
+        cfg = eval_env_cfg(base, args.num_envs, vx, args.duration)
         env = task.make_env(cfg, device)
         actor = actor or task_policy(task, env, checkpoint, device)
         row = evaluate_speed(env, functools.partial(act, actor), args.duration, args.warmup)

@@ -13,7 +13,7 @@ from hiercpg import ROOT_DIR
 PACKAGE = ROOT_DIR / "hiercpg"
 
 LAYERS = (
-    ("hiercpg.log", "hiercpg.math", "hiercpg.cli"),
+    ("hiercpg.log", "hiercpg.math", "hiercpg.cli", "hiercpg.overrides"),
     ("hiercpg.sim",),
     ("hiercpg.cpg", "hiercpg.policies", "hiercpg.terrain"),
     ("hiercpg.envs",),

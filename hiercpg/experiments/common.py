@@ -10,7 +10,7 @@ import numpy as np
 import torch
 
 from hiercpg import committed_policy
-from hiercpg.cli import ArgumentParser, add_solver_iterations_arg, positive_int
+from hiercpg.cli import ArgumentParser, add_config_overrides, config_overrides
 from hiercpg.cpg import LEG_NAMES
 from hiercpg.envs.config import FALL_CAUSES, InitStateCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
@@ -37,11 +37,7 @@ def experiment_parser(prog: str, description: str | None) -> ArgumentParser:
     parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda if present)")
     parser.add_argument("--json", action="store_true", help="one JSON object per row")
     parser.add_argument("--seed", type=int, default=0, help="seed of the start positions and terrain draws")
-    parser.add_argument("--nconmax", type=positive_int, help="MuJoCo Warp contacts per world (default: the task's)")
-    parser.add_argument(
-        "--njmax", type=positive_int, help="MuJoCo Warp constraint rows per world (default: the task's)"
-    )
-    add_solver_iterations_arg(parser, "every hierarchy the experiment runs")
+    add_config_overrides(parser)
     parser.add_argument(
         "--out",
         type=Path,
@@ -105,22 +101,18 @@ def write_run_record(args) -> None:
 
 def policy_source(args, task_name: str, checkpoint: str | None, spinal_checkpoint: str | None) -> PolicySource:
     """A PolicySource of a registered hierarchical task (its committed policy unless a checkpoint is named),
-    with the MuJoCo Warp settings of args (--nconmax, --njmax, --solver_iterations); a one-line exit on a bad task."""
+    with the config overrides of args (every hierarchy an experiment runs); a one-line exit on bad input."""
+    from hiercpg import overrides
     from hiercpg.cli import fail
     from hiercpg.tasks import get_task
 
     try:
         task = get_task(task_name)
+        if not task.hierarchical:
+            raise ValueError(f"task '{task_name}' is not a hierarchical (descending) task")
+        env_cfg = overrides.apply(task.make_env_cfg(), overrides.split(config_overrides(args), ["env"])["env"])
     except ValueError as error:
         fail(str(error))
-    if not task.hierarchical:
-        fail(f"task '{task_name}' is not a hierarchical (descending) task")
-    env_cfg = task.make_env_cfg()
-    # The flags a warning names (e.g. "... overflowed (raise nconmax)"), and the solver cap.
-    names = ("nconmax", "njmax", "solver_iterations")
-    engine = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
-    if engine:
-        env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, **engine))
     return PolicySource(task, env_cfg, checkpoint or str(committed_policy(task.name)), spinal_checkpoint)
 
 
