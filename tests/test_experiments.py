@@ -343,7 +343,7 @@ def test_experiments_write_into_a_fresh_run_folder_unless_told(tmp_path: Path, m
     assert not (tmp_path / "mine").exists()  # nothing written before the results
     write_run_record(told)
     record = json.loads((tmp_path / "mine" / "config.json").read_text())  # what ran, beside the CSVs
-    assert record["task"] == "a1_descending" and record["policy"] == told.policy.checkpoint
+    assert record["task"] == "a1_descending" and record["policy"] == "resources/policies/a1_descending.pt"
     assert record["spinal_policy"].endswith("a1_spinal.pt") and record["flags"]["seed"] == 0
     engine = ["--nconmax", "80", "--njmax", "256", "--solver_iterations", "2"]
     raised = parse_experiment_args(parser, ["--out", str(tmp_path / "b"), *engine], "x")

@@ -85,15 +85,23 @@ def write_run_record(args) -> None:
 
     from hiercpg.rl.runner import config_to_jsonable
 
+    from hiercpg import ROOT_DIR
+
+    def portable(value: object) -> object:  # paths inside the repository relative to its root
+        text = str(value)
+        root = f"{ROOT_DIR}/"
+        return text.replace(root, "") if isinstance(value, str | Path) else value
+
     source = args.policy
-    flags = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items() if k != "policy"}
+    flags = {k: portable(v) for k, v in vars(args).items() if k != "policy"}
+    env = json.loads(json.dumps(config_to_jsonable(source.env_cfg)).replace(f"{ROOT_DIR}/", ""))
     record = {
         "experiment": args.experiment,
         "task": source.task.name,
-        "policy": source.checkpoint,
-        "spinal_policy": source.spinal_checkpoint or source.env_cfg.spinal_checkpoint,
+        "policy": portable(source.checkpoint),
+        "spinal_policy": portable(source.spinal_checkpoint or source.env_cfg.spinal_checkpoint),
         "flags": flags,
-        "env": config_to_jsonable(source.env_cfg),
+        "env": env,
     }
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "config.json").write_text(json.dumps(record, indent=2))
