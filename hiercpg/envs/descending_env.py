@@ -7,6 +7,7 @@ spinal observation followed by the height map, so the spinal observation is its 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import torch
@@ -17,8 +18,6 @@ from hiercpg.envs import observations as obs
 from hiercpg.envs.config import EnvCfg, HeightScanCfg, InitStateCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.policies import ActionMap, offset_blocks, policy_contract
-from hiercpg.rl.config import TrainCfg
-from hiercpg.rl.policy import load_actor
 from hiercpg.sim import SimulationCfg
 from hiercpg.terrain import CurriculumTerrainCfg, TerrainCfg
 
@@ -46,13 +45,17 @@ class DescendingEnvCfg(EnvCfg):
     sim: SimulationCfg = field(default_factory=lambda: SimulationCfg(nconmax=64, njmax=192, native_ccd=False))
     """Box terrain: up to ~50 broadphase pairs per world next to risers (nconmax=24 overflowed on the
     courses); 15 contacts and 60 constraint rows per world measured at most (fallen robots included). The
-    trunk meets the boxes by MuJoCo's primitive box-box test, so no GJK/EPA kernel runs (env step +3.5 % on an
-    H200, docs/results.md, session 36)."""
+    trunk meets the boxes by MuJoCo's primitive box-box test, so no GJK/EPA kernel runs."""
     offsets: OffsetCfg = field(default_factory=OffsetCfg)
     spinal_checkpoint: str = str(committed_policy("a1_spinal"))
     """The phase-1 actor (an exported actor file or a training checkpoint of a1_spinal)."""
     spinal_terms: tuple[obs.ObsTerm, ...] = ()
     """What the spinal actor reads: the first columns of the policy observation (the spinal task's terms)."""
+
+
+SpinalActorLoader = Callable[[TensorDict, int, dict], torch.nn.Module]
+"""Builds the frozen spinal actor from the env's observation groups (it reads 'spinal'), the spinal action width
+and the env's spinal contract; the task layer supplies it (hiercpg.tasks.hierarchy)."""
 
 
 class DescendingEnv(LeggedEnv):
@@ -61,23 +64,18 @@ class DescendingEnv(LeggedEnv):
     offset_actions = slice(0, 8)
     """The action columns that are the descending policy's (x_off, z_off)."""
 
-    def __init__(self, cfg: DescendingEnvCfg, device: str, spinal_train_cfg: TrainCfg | None = None) -> None:
+    def __init__(self, cfg: DescendingEnvCfg, device: str, load_spinal_actor: SpinalActorLoader) -> None:
         if cfg.observations.terms[: len(cfg.spinal_terms)] != cfg.spinal_terms:
             raise ValueError("the descending observation must start with the spinal observation terms")
         super().__init__(cfg, device)
         offsets = offset_blocks(cfg.offsets.x_range, cfg.offsets.z_range)
         self.offset_map = ActionMap(offsets, cfg.offsets.action_scale).to(device)
-        self.spinal_actor = load_actor(
-            cfg.spinal_checkpoint,
-            self._obs,
-            ["spinal"],
-            8,
-            spinal_train_cfg or TrainCfg(),
-            "a1_spinal",
-            device,
-            policy_contract(self.spinal_map, None),
-        )
+        self.spinal_actor = load_spinal_actor(self._obs, self.spinal_map.size, policy_contract(self.spinal_map, None))
         self.spinal_actor.requires_grad_(False)
+
+    def policy_contract(self) -> dict:
+        """The descending policy's: its action map and the height scan."""
+        return policy_contract(self.offset_map, self.cfg.height_scan)
 
     def _apply_actions(self, actions: torch.Tensor) -> None:
         """The frozen spinal actor sets mu, nu; the learned raw output (N, 8) sets x_off, z_off."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 import gc
 import os
 import sys
+import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -23,7 +24,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from hiercpg.cli import warn
+from hiercpg.log import warn
 
 OVERFLOW_HINTS = {
     1: "constraint rows (raise njmax)",
@@ -51,13 +52,9 @@ STEP_MODULES = (
     "mujoco_warp._src.solver",
     "mujoco_warp._src.support",
     "mujoco_warp._src.constraint",
-    "hiercpg.cpg",
-    "hiercpg.sim.actuation",
-    "hiercpg.envs.kernels",
-    "hiercpg.terrain.kernels",
 )
-"""The warp modules of import time that one env step launches (MuJoCo Warp's per-model kernels are built
-while a step runs, each its own module: compile_ahead() finds those with a dry run of the step)."""
+"""MuJoCo Warp's modules of import time that one step launches (its per-model kernels are built while a step
+runs, each its own module: compile_ahead() finds those with a dry run of the step); the caller adds its own."""
 
 
 def preload_kernels(device: str, module_names: tuple[str, ...] = STEP_MODULES, max_workers: int | None = None) -> int:
@@ -173,14 +170,23 @@ class SimulationCfg:
 class Simulation:
     """N worlds of one MjModel on a torch/warp device, stepped `decimation` substeps per `step()`."""
 
-    def __init__(self, mj_model: mujoco.MjModel, num_envs: int, device: str, cfg: SimulationCfg) -> None:
+    def __init__(
+        self,
+        mj_model: mujoco.MjModel,
+        num_envs: int,
+        device: str,
+        cfg: SimulationCfg,
+        kernel_modules: tuple[str, ...] = (),
+    ) -> None:
+        """kernel_modules: the caller's warp modules that its substeps launch, compiled ahead with MuJoCo Warp's."""
         self.mj_model = mj_model
         self.num_envs = num_envs
         self.device = device
         self.cfg = cfg
         self.wp_device = wp.get_device(device)
+        self._step_spans: list | None = None
         if cfg.preload_kernels:
-            preload_kernels(device)
+            preload_kernels(device, STEP_MODULES + kernel_modules)
         with wp.ScopedDevice(self.wp_device):
             self.model = mjw.put_model(mj_model)
             self.model.opt.warn_overflow = 0  # we poll data.overflow instead of printing from the device
@@ -261,8 +267,7 @@ class Simulation:
         self._graph = self._capture(substeps)
 
     def _capture(self, launches: Callable[[], None]) -> wp.Graph | None:
-        """Compile `launches`' kernels ahead (SimulationCfg.preload_kernels), run it once eagerly (compiling
-        whatever is left), then capture it into a graph if possible."""
+        """Compile `launches`' kernels ahead, run it once eagerly (compiling the rest), then capture it if possible."""
         with wp.ScopedDevice(self.wp_device):
             if self.cfg.preload_kernels:
                 try:
@@ -294,8 +299,27 @@ class Simulation:
         """Whether step() replays a captured graph."""
         return self._graph is not None
 
+    def time_steps(self, spans: list | None) -> None:
+        """Record each step() from now on into spans (None: stop): a (start, end) pair of CUDA events on a GPU,
+        which time the work without waiting for it, or the seconds it took on the CPU (the bench's hook)."""
+        self._step_spans = spans
+
     def step(self) -> None:
         """Advance all worlds by one policy step (the substeps given to set_substeps)."""
+        if self._step_spans is None:
+            self._step()
+        elif self.wp_device.is_cuda:
+            begin, end = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
+            begin.record()
+            self._step()
+            end.record()
+            self._step_spans.append((begin, end))
+        else:
+            start = time.perf_counter()
+            self._step()
+            self._step_spans.append(time.perf_counter() - start)
+
+    def _step(self) -> None:
         if self._substeps is None:
             raise RuntimeError("Simulation.set_substeps() must be called before step()")
         if self._graph is not None:
@@ -358,13 +382,11 @@ class Simulation:
         return slice(adr, adr + int(self.mj_model.sensor_dim[sid]))
 
     def solver_iterations_per_world(self) -> float:
-        """Mean constraint-solver iterations of the last substep per world (synchronizes the device): what
-        the physics' cost depends on besides the contact count."""
+        """Mean constraint-solver iterations of the last substep per world (synchronizes the device)."""
         return float(np.asarray(self.data.solver_niter.numpy()).mean())
 
     def solver_iterations_most(self) -> int:
-        """The most constraint-solver iterations any world took in the last substep (synchronizes the
-        device): on a GPU the solver loop runs that many for the whole batch."""
+        """The most solver iterations any world took in the last substep: on a GPU the whole batch's (syncs)."""
         return int(np.asarray(self.data.solver_niter.numpy()).max())
 
     def contacts_per_world(self) -> float:

@@ -42,7 +42,7 @@ class CurriculumTerrainCfg:
     window_columns: int = 7
     """Columns placed around each robot (from window_behind metres behind the trunk: at least 0.86 m ahead).
     Every box is a broadphase pair with each robot geom at every substep, touched or not; the robots touch
-    columns 0-5 (scripts/probes/box_reach.py), and 7 steps bit for bit as 12 did (tests/test_descending.py)."""
+    columns 0-5, and 7 steps bit for bit as 12 did (tests/test_descending.py)."""
     window_behind: float = 1.0
     half_width: float = 2.0
     """Lateral half-width of the walkway [m]; each column is two boxes of this width."""
@@ -59,6 +59,11 @@ class CurriculumTerrainCfg:
     fixed_course: tuple[tuple[float, float, float], ...] = ()
     """If given, every env walks this one course (columns: x start, left top, right top) and there is no
     curriculum: the experiments' courses (hiercpg.terrain.courses.course_from_segments)."""
+
+    @classmethod
+    def on_course(cls, columns: np.ndarray) -> CurriculumTerrainCfg:
+        """Every env on this one course (columns (C, 3) of hiercpg.terrain.courses), no curriculum."""
+        return cls(fixed_course=tuple(map(tuple, columns.tolist())), curriculum=False)
 
     def make(self, num_envs: int, device: str) -> CurriculumTerrain:
         return CurriculumTerrain(self, num_envs, device)
