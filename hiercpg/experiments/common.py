@@ -83,9 +83,8 @@ def write_run_record(args) -> None:
     """config.json in the output folder, beside the CSVs: the task, policy files, flags and env config that ran."""
     import json
 
-    from hiercpg.rl.runner import config_to_jsonable
-
     from hiercpg import ROOT_DIR
+    from hiercpg.rl.runner import config_to_jsonable
 
     def portable(value: object) -> object:  # paths inside the repository relative to its root
         text = str(value)
