@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Re-pack the GPU bundle that ../shared/tools/gpu-bundle wrote into .gpu/ so that each part fits beside the
-# tracked tree in one device call (64 MiB in all): the tree is 22.6 MiB since session 21's policies, and the
-# tool's 44 MiB parts no longer fit. Drops what no GPU job imports (mujoco's docs, glfw: the GPU machine
-# renders nothing), recompresses with xz -9e (~4.5 min on 2 cores; 81.7 MiB), and splits into as few
-# parts as fit beside the tree, the last one smaller, to ride with the job beside the warp kernel cache (four
-# at session 32's 39.0 MiB tree). stage.sh learns the count.
+# tracked tree in one device call (64 MiB in all). Drops what no GPU job imports (mujoco's docs, glfw: the GPU
+# machine renders nothing), recompresses with xz -9e (~4.5 min on 2 cores), and splits into as few parts as fit
+# beside the tree, the last one smaller, to ride with the job beside the warp kernel cache. stage.sh learns the
+# count. On the GPU machine: each part but the last in a call of its own (`bash .gpu/stage.sh`, carrying that
+# part and stage.sh), then the last part with the job (`bash .gpu/stage.sh && export PYTHONPATH=/tmp/site:$PWD
+# && BUDGET=560 bash scripts/gpu_job.sh 'JOB' ...`).
 #
 #   ../shared/tools/gpu-bundle && bash scripts/gpu_rebundle.sh
 #   bash scripts/gpu_rebundle.sh --resplit   # parts this script made, split again for today's tree (seconds)
