@@ -339,7 +339,7 @@ def test_experiments_write_into_a_fresh_run_folder_unless_told(tmp_path: Path, m
     assert first.policy.checkpoint.endswith("resources/policies/a1_descending_climb.pt")  # the best committed
     told = parse_experiment_args(parser, ["--out", str(tmp_path / "mine"), "--task", "a1_descending"], "x")
     assert told.out == tmp_path / "mine" and told.policy.checkpoint.endswith("resources/policies/a1_descending.pt")
-    assert told.policy.task.name == "a1_descending" and told.policy.env_cfg.offsets.z_range == (-0.08, 0.20)
+    assert told.policy.task.name == "a1_descending" and told.policy.env_cfg.offsets.z_range == (-0.08, 0.25)
     assert not (tmp_path / "mine").exists()  # nothing written before the results
     write_run_record(told)
     record = json.loads((tmp_path / "mine" / "config.json").read_text())  # what ran, beside the CSVs

@@ -85,3 +85,26 @@ def test_ik_never_leaves_the_joint_ranges_and_projects_unreachable_targets() -> 
     mujoco.mj_kinematics(model, data)
     feet_fk = hip_frame_feet(model, data)
     assert np.allclose(feet_fk[:, 2], -reach, atol=1e-4) and np.abs(feet_fk[:, 0]).max() < 1e-4
+
+
+def test_how_high_the_offsets_lift_the_swing_foot() -> None:
+    """Why a1_descending's z_off reaches +0.25 m: at the swing apex (0.07 m + z_off above the stance plane at the
+    nominal 0.30 m hip height) +0.20 m lifts the foot 0.27 m, short of a 0.30 m box top plus the foot's 0.02 m
+    radius, +0.25 m lifts it 0.32 m with the foot ahead of (or behind) the hip, and a larger bound gains nothing:
+    past the folded leg's reach the IK's projection gives height back."""
+    model = mujoco.MjModel.from_xml_path(str(A1_XML))
+    data = mujoco.MjData(model)
+    cfg = CpgCfg()
+    params = cpg_params(cfg, 0.001)
+
+    def lift(z_off: float, x_off: float) -> float:
+        apex = -cfg.body_height + cfg.ground_clearance + z_off
+        target = torch.tensor([[[x_off, side * params.hip_offset, apex] for side in (-1.0, 1.0, -1.0, 1.0)]])
+        data.qpos[7:] = inverse_kinematics(target, params).reshape(12).numpy()
+        data.qpos[3:7] = [1, 0, 0, 0]
+        mujoco.mj_kinematics(model, data)
+        return float(hip_frame_feet(model, data)[0, 2]) + cfg.body_height
+
+    assert abs(lift(0.20, 0.12) - 0.27) < 0.005 and abs(lift(0.20, -0.12) - 0.27) < 0.005
+    assert lift(0.25, 0.12) > 0.315 and lift(0.25, -0.12) > 0.315
+    assert max(lift(0.40, x) for x in (-0.12, 0.0, 0.12)) < lift(0.25, 0.12)

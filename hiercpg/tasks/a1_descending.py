@@ -2,9 +2,11 @@
 policy, on curriculum terrain of stairs up and down, platforms, gaps and uneven ground.
 
 Table I's phase-2 rewards; what the paper leaves open is chosen as follows, each for the reason given (the
-previous recipe, a1_descending_climb, is this one without the last three items):
-- offsets x_off in +-0.12 m and z_off in -0.08 .. +0.20 m, action 0 = no offset, action scale 0.5: with
-  +-0.1 m the swing foot peaks 0.17 m above the stance plane, short of an 18 cm riser plus the foot;
+previous recipe, a1_descending_climb, is this one with z_off to +0.20 m and without the last three items):
+- offsets x_off in +-0.12 m and z_off in -0.08 .. +0.25 m, action 0 = no offset, action scale 0.5: with
+  +0.10 m the swing foot peaks 0.17 m above the stance plane, short of an 18 cm riser plus the foot, with +0.20 m
+  0.27 m, short of the 0.30 m box plus the foot; +0.25 m lifts it 0.32 m with the foot ahead of the hip, and
+  more gains nothing (the folded leg's reach: tests/test_ik.py);
 - the action penalty at 0.5 dt on the unit action (at the paper's 0.001 dt the offsets stay on flat ground);
 - the height map from 0.3 m behind the trunk centre (the hind feet see the step they stand on) to 0.8 m
   ahead (the paper's reach: 0.4 s of preview at 2 m/s, where 0.5 m gave 0.25 s);
@@ -44,7 +46,7 @@ DESCENDING_TERMS: tuple[obs.ObsTerm, ...] = (
     obs.ObsTerm("height_map", obs.base_height_over_map, scale=5.0, noise=0.1, group="vision"),
 )
 
-OFFSETS = OffsetCfg(x_range=(-0.12, 0.12), z_range=(-0.08, 0.20), action_scale=0.5)
+OFFSETS = OffsetCfg(x_range=(-0.12, 0.12), z_range=(-0.08, 0.25), action_scale=0.5)
 SCAN = HeightScanCfg(x=tuple(round(0.05 * i - 0.3, 2) for i in range(23)))
 COURSES = CourseCfg(
     step_height=(0.05, 0.08, 0.11, 0.13, 0.15, 0.165, 0.18, 0.19, 0.20, 0.22),
@@ -80,10 +82,11 @@ def train_cfg() -> TrainCfg:
 
 
 def previous_recipe() -> DescendingEnvCfg:
-    """a1_descending_climb's env (the recipe before this one): no heading, the scan to 0.5 m ahead, linear
-    levels, equal type shares, uniform commands; the fall rule is today's."""
+    """a1_descending_climb's env (the recipe before this one): z_off to +0.20 m, no heading, the scan to 0.5 m
+    ahead, linear levels, equal type shares, uniform commands; the fall rule is today's."""
     return dataclasses.replace(
         env_cfg(),
+        offsets=dataclasses.replace(OFFSETS, z_range=(-0.08, 0.20)),
         commands=CommandCfg(),
         observations=ObservationCfg(terms=(*SPINAL_TERMS, DESCENDING_TERMS[-1])),
         terrain=CurriculumTerrainCfg(),

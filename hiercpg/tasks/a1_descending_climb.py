@@ -1,6 +1,6 @@
 """Phase 2's previous recipe, kept while its committed policy is the one to compare with: a1_descending
-without the heading, with the scan to 0.5 m ahead, linear curriculum levels, equal type shares and uniform
-commands (hiercpg.tasks.a1_descending.previous_recipe)."""
+with z_off to +0.20 m, without the heading, with the scan to 0.5 m ahead, linear curriculum levels, equal type
+shares and uniform commands (hiercpg.tasks.a1_descending.previous_recipe)."""
 
 from __future__ import annotations
 
