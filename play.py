@@ -57,7 +57,10 @@ def resolve_policy_path(task: str, load_run: str | None, checkpoint: str | None)
         return checkpoint_from_flags(LOGS_DIR / task, load_run, checkpoint)
     committed = committed_policy(task)
     if not committed.is_file():
-        raise UsageError(f"no --checkpoint given and no committed policy at {committed}")
+        raise UsageError(
+            f"no --checkpoint given and task '{task}' has no committed policy yet ({committed}): pass --checkpoint, "
+            f"or train one with python train.py --task {task}"
+        )
     return committed
 
 

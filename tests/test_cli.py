@@ -59,7 +59,7 @@ def test_durations_must_be_positive(capsys) -> None:
     for bad in ("-5", "0", "nan"):
         with pytest.raises(SystemExit):
             parser.parse_args(["--duration", bad])
-        assert "--duration" in capsys.readouterr().err
+        assert "--duration: must be a finite number above 0" in capsys.readouterr().err
 
 
 def test_no_cuda_driver_warning_on_a_machine_without_one() -> None:
