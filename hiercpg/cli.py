@@ -69,24 +69,23 @@ def positive_int(text: str) -> int:
     return value
 
 
-def nonnegative_float(text: str) -> float:
-    """argparse type: a finite number >= 0."""
+def _float(text: str) -> float:
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not math.isfinite(value) or value < 0:
+
+
+def nonnegative_float(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    if not math.isfinite(value := _float(text)) or value < 0:
         raise argparse.ArgumentTypeError(f"must be a finite number of 0 or more (got {text})")
     return value
 
 
 def positive_float(text: str) -> float:
     """argparse type: a finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not math.isfinite(value) or value <= 0:
+    if not math.isfinite(value := _float(text)) or value <= 0:
         raise argparse.ArgumentTypeError(f"must be a finite number above 0 (got {text})")
     return value
 

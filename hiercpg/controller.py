@@ -1,17 +1,19 @@
 """The deployable controller: observation -> CPG commands, for one policy or the whole hierarchy.
 
-`CpgController` holds the spinal actor (and, for phase 2, the descending actor) with their observation
-normalisers, and maps their outputs through the envs' own ActionMaps (x action_scale, clip to [-1, 1],
-onto the CPG ranges). It is what `hiercpg.export` writes as TorchScript and ONNX, and what `hiercpg.sim2sim`
-runs, rebuilt from plain tensors and a JSON metadata file so that loading it never runs foreign code.
+`CpgController` holds one actor per policy head (the spinal one; for phase 2 and 3 the descending one too) with
+their observation normalisers, and maps their outputs through the heads' ActionMaps, the envs' own (x action_scale,
+clip to [-1, 1], onto the CPG ranges). It is what `hiercpg.export` writes as TorchScript and ONNX, and what
+`hiercpg.sim2sim` runs, rebuilt from plain tensors and a JSON metadata file so that loading it never runs foreign code.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import torch
 from torch import nn
@@ -20,50 +22,55 @@ from hiercpg.cli import read_json
 from hiercpg.cpg import CpgCfg, LegGeometry
 from hiercpg.cpg.actuation import PdGains
 from hiercpg.envs.config import HeightScanCfg, TerminationCfg
-from hiercpg.policies import ActionMap
+from hiercpg.policies import ActionMap, PolicyHead
 from hiercpg.rl.config import PolicyCfg
 
-METADATA_FORMAT = "hiercpg-controller-4"
+METADATA_FORMAT = "hiercpg-controller-5"
 
 
 class CpgController(nn.Module):
-    """obs (N, num_obs) -> (cpg_commands (N, 8 or 16), actions (N, 8 or 16)).
+    """obs (N, num_obs) -> (cpg_commands, actions), each the policy heads' outputs in the heads' order.
 
-    cpg_commands: mu (4), nu (4) [rad/s], then for the hierarchy x_off (4), z_off (4) [m], legs FR FL RR RL.
-    actions: the same in [-1, 1] action units (the spinal part is what the observation's last_action holds).
-    Each policy's output goes through its ActionMap, the same module the envs use.
+    cpg_commands: mu (4), nu (4) [rad/s] of the spinal head, then for the hierarchy x_off (4), z_off (4) [m] of the
+    descending head, legs FR FL RR RL. actions: the same in [-1, 1] action units (what the observation's
+    last-action terms hold). Each head reads the observation's first columns and maps its actor's output
+    through its ActionMap, the same module the envs use.
     """
 
-    def __init__(
-        self,
-        spinal: nn.Module,
-        num_spinal_obs: int,
-        spinal_map: ActionMap,
-        descending: nn.Module | None = None,
-        offset_map: ActionMap | None = None,
-    ) -> None:
+    __jit_ignored_attributes__: ClassVar[list[str]] = ["heads"]  # plain data for Python callers, not scripted
+
+    def __init__(self, heads: Sequence[tuple[PolicyHead, nn.Module]]) -> None:
         super().__init__()
-        if (descending is None) != (offset_map is None):
-            raise ValueError("a descending actor needs its offset action map, and only it")
-        self.spinal = spinal
-        self.spinal_map = spinal_map
-        self.hierarchical = descending is not None
-        # Without a descending policy, an empty offset block: the same forward, nothing appended.
-        self.descending = descending if descending is not None else _NoOffsets()
-        self.offset_map = offset_map if offset_map is not None else ActionMap((), 1.0)
-        self.num_spinal_obs = num_spinal_obs
+        if not heads:
+            raise ValueError("a controller needs at least one policy head")
+        self.heads = tuple(head for head, _ in heads)
+        self.policies = nn.ModuleList([_HeadPolicy(actor, head.num_obs, head.action_map) for head, actor in heads])
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        commands, actions = self.spinal_map(self.spinal(obs[:, : self.num_spinal_obs]))
-        offsets, offset_actions = self.offset_map(self.descending(obs))
-        return torch.cat([commands, offsets], dim=1), torch.cat([actions, offset_actions], dim=1)
+        commands, actions = [], []
+        for policy in self.policies:
+            head_commands, head_actions = policy(obs)
+            commands.append(head_commands)
+            actions.append(head_actions)
+        return torch.cat(commands, dim=1), torch.cat(actions, dim=1)
+
+    def by_head(self, outputs: torch.Tensor) -> dict[str, torch.Tensor]:
+        """forward()'s commands or actions split into each head's columns, keyed by head name."""
+        sizes = [head.action_map.size for head in self.heads]
+        return {head.name: part for head, part in zip(self.heads, outputs.split(sizes, dim=1), strict=True)}
 
 
-class _NoOffsets(nn.Module):
-    """The descending actor of a spinal-only controller: no outputs."""
+class _HeadPolicy(nn.Module):
+    """One head in the controller: its actor on the observation's first num_obs columns, then its action map."""
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return obs[:, :0]
+    def __init__(self, actor: nn.Module, num_obs: int, action_map: ActionMap) -> None:
+        super().__init__()
+        self.actor = actor
+        self.num_obs = num_obs
+        self.action_map = action_map
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.action_map(self.actor(obs[:, : self.num_obs]))
 
 
 @dataclass(frozen=True)
@@ -98,14 +105,11 @@ class ControllerSpec:
 
     task: str
     num_obs: int
-    num_spinal_obs: int
     observation: tuple[ObservationEntry, ...]
     observation_clip: float
     outputs: str
-    spinal_action_map: dict
-    """ActionMap.describe() of the spinal policy's outputs."""
-    offset_action_map: dict | None
-    """ActionMap.describe() of the descending policy's outputs; None for a spinal-only controller."""
+    heads: tuple[dict, ...]
+    """PolicyHead.describe() of each policy, in the order the controller runs them."""
     cpg: CpgCfg
     pd: PdGains
     leg_geometry: LegGeometry
@@ -127,11 +131,8 @@ class ControllerSpec:
     def num_height_points(self) -> int:
         return 0 if self.height_scan is None else len(self.height_scan.x) * len(self.height_scan.y)
 
-    def spinal_map(self) -> ActionMap:
-        return ActionMap.from_description(self.spinal_action_map)
-
-    def offset_map(self) -> ActionMap | None:
-        return None if self.offset_action_map is None else ActionMap.from_description(self.offset_action_map)
+    def policy_heads(self) -> tuple[PolicyHead, ...]:
+        return tuple(PolicyHead.from_description(head) for head in self.heads)
 
     def to_json(self) -> dict:
         return {"format": METADATA_FORMAT, **dataclasses.asdict(self)}
@@ -145,8 +146,8 @@ class ControllerSpec:
         missing, unknown = sorted(names - set(data)), sorted(set(data) - names - {"format"})
         if missing or unknown:
             raise ValueError(f"'{source}': missing keys {missing}, unknown keys {unknown}")
-        plain = ("spinal_action_map", "offset_action_map")  # ActionMap.describe() form, JSON as it is
-        values = {name: data[name] if name in plain else _tuples(data[name]) for name in names}
+        # The heads stay in their describe() form, JSON as it is (a tuple of dicts).
+        values = {name: tuple(data[name]) if name == "heads" else _tuples(data[name]) for name in names}
         for name, config in _NESTED.items():
             if values[name] is not None:
                 unknown = sorted(set(values[name]) - {f.name for f in dataclasses.fields(config)})

@@ -28,6 +28,7 @@ import torch
 from hiercpg.cli import ArgumentParser, UsageError, one_line_errors
 from hiercpg.controller import ControllerSpec, CpgController, ObservationEntry, write_metadata
 from hiercpg.envs import observations
+from hiercpg.policies import PolicyHead
 from hiercpg.rl.checkpoints import critic_state, load_tensors, save_atomic
 
 
@@ -56,7 +57,6 @@ def export(
 ) -> Path:
     """Write controller.pt, controller.onnx, weights.pt and metadata.json; returns the folder."""
     from hiercpg.eval import task_policy
-    from hiercpg.rl.joint_actor import JointActor
     from hiercpg.rl.policy import save_actor
     from hiercpg.rl.runner import output_dir
     from hiercpg.sim import resolve_device
@@ -72,31 +72,16 @@ def export(
         cfg = dataclasses.replace(cfg, spinal_checkpoint=spinal_checkpoint)
     env = task.make_env(cfg, device)
     actor = task_policy(task, env, str(checkpoint), device)
-    offset_map = env.offset_map
-    spinal, descending = (env.spinal_actor, actor) if offset_map is not None else (actor, None)
-    if isinstance(actor, JointActor):  # phase 3: both actors come from the one checkpoint
-        spinal, descending = actor.split(env.get_observations(), task.make_train_cfg())
-    num_spinal_obs = spinal.obs_dim
-    controller = CpgController(
-        spinal.as_jit(),
-        num_spinal_obs,
-        env.spinal_map.cpu(),
-        descending.as_jit() if descending is not None else None,
-        offset_map.cpu() if offset_map is not None else None,
-    ).eval()
+    actors = task.actors_by_head(env, actor)
+    controller = CpgController([(head, actors[head.name].as_jit()) for head in env.heads]).eval()
 
     out_dir = out_dir or output_dir(checkpoint, task.name, "exported")
     out_dir.mkdir(parents=True, exist_ok=True)
     torch.jit.script(controller).save(str(out_dir / "controller.pt"))
     _export_onnx(controller, env.num_obs, out_dir / "controller.onnx")
-    weights = {"spinal_actor_state_dict": _cpu_state(spinal)}
-    if descending is not None:
-        weights["descending_actor_state_dict"] = _cpu_state(descending)
+    weights = {f"{head.name}_actor_state_dict": _cpu_state(actors[head.name]) for head in env.heads}
     save_atomic(weights, out_dir / "weights.pt")
-    write_metadata(
-        out_dir / "metadata.json",
-        controller_spec(task.name, env, num_spinal_obs, task.make_train_cfg().with_plain_actor()),
-    )
+    write_metadata(out_dir / "metadata.json", controller_spec(task.name, env, task.make_train_cfg().with_plain_actor()))
     if actor_out is not None:
         actor_out.parent.mkdir(parents=True, exist_ok=True)
         save_actor(actor, actor_out, task.name, env.num_obs, env.num_actions, env.policy_contract())
@@ -111,10 +96,10 @@ def export(
     return out_dir
 
 
-OUTPUTS_SPINAL = "cpg_commands: mu (4), nu (4) [rad/s]; actions: the same in [-1, 1]; legs FR, FL, RR, RL"
-OUTPUTS_HIERARCHY = (
-    "cpg_commands: mu (4), nu (4) [rad/s], x_off (4), z_off (4) [m]; actions: in [-1, 1]; legs FR FL RR RL"
-)
+def describe_outputs(heads: tuple[PolicyHead, ...]) -> str:
+    """metadata.json's one-line account of the controller's outputs."""
+    blocks = [f"{b.name} (4){f' [{b.unit}]' if b.unit else ''}" for head in heads for b in head.action_map.blocks]
+    return f"cpg_commands: {', '.join(blocks)}; actions: the same in [-1, 1]; legs FR, FL, RR, RL"
 
 
 def _cpu_state(module: torch.nn.Module) -> dict:
@@ -144,7 +129,7 @@ def _export_onnx(controller: CpgController, num_obs: int, path: Path) -> None:
         registration.setLevel(level)
 
 
-def controller_spec(task: str, env, num_spinal_obs: int, train_cfg) -> ControllerSpec:
+def controller_spec(task: str, env, train_cfg) -> ControllerSpec:
     """The deployment contract of the env's controller (metadata.json)."""
     cfg = env.cfg
     layout = env.obs_layout
@@ -160,12 +145,10 @@ def controller_spec(task: str, env, num_spinal_obs: int, train_cfg) -> Controlle
     return ControllerSpec(
         task=task,
         num_obs=env.num_obs,
-        num_spinal_obs=num_spinal_obs,
         observation=observation,
         observation_clip=cfg.observations.clip,
-        outputs=OUTPUTS_HIERARCHY if env.offset_map is not None else OUTPUTS_SPINAL,
-        spinal_action_map=env.spinal_map.describe(),
-        offset_action_map=env.offset_map.describe() if env.offset_map is not None else None,
+        outputs=describe_outputs(env.heads),
+        heads=tuple(head.describe() for head in env.heads),
         cpg=cfg.cpg,
         pd=cfg.pd,
         leg_geometry=env.cpg.legs,

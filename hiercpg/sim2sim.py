@@ -33,6 +33,7 @@ from hiercpg.envs.observations import ObservationLayout, ObsTerm
 from hiercpg.envs.state import make_robot_state
 from hiercpg.math import quat_from_euler
 from hiercpg.perturb import PRESETS, Perturbation
+from hiercpg.policies import PolicyHead
 from hiercpg.rl.checkpoints import CheckpointError, load_tensors
 from hiercpg.rl.config import TrainCfg
 from hiercpg.rl.policy import make_actor
@@ -42,21 +43,19 @@ def load_controller(folder: Path) -> tuple[CpgController, ControllerSpec]:
     """The exported controller rebuilt from weights.pt (plain tensors) and its spec (metadata.json)."""
     spec = read_metadata(folder)
     weights = load_tensors(folder / "weights.pt")
-    if not isinstance(weights, dict) or "spinal_actor_state_dict" not in weights:
-        raise CheckpointError(f"'{folder / 'weights.pt'}' holds no spinal_actor_state_dict")
+    heads = spec.policy_heads()
+    keys = [f"{head.name}_actor_state_dict" for head in heads]
+    if not isinstance(weights, dict) or not set(keys) <= set(weights):
+        raise CheckpointError(f"'{folder / 'weights.pt'}' lacks the actors of its heads ({', '.join(keys)})")
     train_cfg = TrainCfg(policy=spec.policy)
 
-    def actor(key: str, num_obs: int) -> torch.nn.Module:
-        model = make_actor(TensorDict({"obs": torch.zeros(1, num_obs)}, batch_size=[1]), ["obs"], 8, train_cfg)
+    def actor(head: PolicyHead, key: str) -> torch.nn.Module:
+        obs = TensorDict({"obs": torch.zeros(1, head.num_obs)}, batch_size=[1])
+        model = make_actor(obs, ["obs"], head.action_map.size, train_cfg)
         model.load_state_dict(weights[key])
         return model.as_jit()
 
-    descending = None
-    if "descending_actor_state_dict" in weights:
-        descending = actor("descending_actor_state_dict", spec.num_obs)
-    spinal = actor("spinal_actor_state_dict", spec.num_spinal_obs)
-    offset_map = spec.offset_map() if descending is not None else None
-    controller = CpgController(spinal, spec.num_spinal_obs, spec.spinal_map(), descending, offset_map)
+    controller = CpgController([(head, actor(head, key)) for head, key in zip(heads, keys, strict=True)])
     return controller.eval(), spec
 
 
@@ -169,7 +168,6 @@ def run_speed(
     cpg = CentralPatternGenerator(1, spec.cpg, gains, spec.physics_dt, spec.decimation, "cpu", spec.leg_geometry)
     terms = _terms(spec)
     default_joint_pos = torch.tensor(spec.default_joint_pos)
-    num_spinal = controller.spinal_map.size  # commands and actions: the spinal block, then the offsets
     qpos_wp = wp.zeros((1, 19), dtype=float, device="cpu")
     qvel_wp = wp.zeros((1, 18), dtype=float, device="cpu")
     ctrl_wp = wp.zeros((1, 12), dtype=float, device="cpu")
@@ -177,7 +175,7 @@ def run_speed(
     for trial in range(trials):
         robot.reset(spec.base_height, default_joint_pos.numpy(), yaw=0.05 * trial)
         cpg.reset_masked(torch.ones(1, dtype=torch.bool))
-        actions = torch.zeros(1, controller.spinal_map.size + controller.offset_map.size)
+        actions = {head.name: torch.zeros(1, head.action_map.size) for head in controller.heads}
         heading = torch.tensor([0.05 * trial])
         last_pos = torch.tensor(robot.qpos()[None, :3], dtype=torch.float32)
         progress, fell = 0.0, False
@@ -190,8 +188,8 @@ def run_speed(
                 trunk_contact=torch.tensor([trunk]),
                 cpg=cpg,
                 commands=torch.tensor([[vx, 0.0, 0.0]]),
-                spinal_action=actions[:, :num_spinal],
-                descending_action=actions[:, num_spinal:] if controller.hierarchical else torch.zeros(1, 8),
+                spinal_action=actions["spinal"],
+                descending_action=actions.get("descending", torch.zeros(1, 8)),
                 heading_target=heading,
                 last_base_pos_w=last_pos,
                 default_joint_pos=default_joint_pos,
@@ -207,13 +205,10 @@ def run_speed(
             last_pos = state.base_pos_w.clone()
             obs = ObservationLayout(terms, state).compute(state).clamp(-spec.observation_clip, spec.observation_clip)
             with torch.inference_mode():
-                commands, actions = controller(obs)
-            rhythm, offsets = commands[:, :num_spinal], commands[:, num_spinal:]
-            cpg.set_rhythm(controller.spinal_map.block(rhythm, "mu"), controller.spinal_map.block(rhythm, "nu"))
-            if controller.hierarchical:
-                cpg.set_offsets(
-                    controller.offset_map.block(offsets, "x_off"), controller.offset_map.block(offsets, "z_off")
-                )
+                commands, unit_actions = controller(obs)
+            for head, head_commands in zip(controller.heads, controller.by_head(commands).values(), strict=True):
+                cpg.set_inputs(head.action_map.inputs(head_commands))
+            actions = controller.by_head(unit_actions)
             cpg.begin_policy_step()
             for _ in range(spec.decimation):
                 qpos_wp.numpy()[0] = robot.qpos()

@@ -27,7 +27,7 @@ make_descending_env = env_factory(DescendingEnv)
 
 def live_commands(env: LeggedEnv, action: torch.Tensor) -> torch.Tensor:
     """What the env would give the CPG for a raw policy output."""
-    env._apply_spinal(action)
+    env._apply_heads({"spinal": action})
     return torch.cat([env.cpg.mu, env.cpg.nu], dim=1).clone()
 
 
@@ -60,7 +60,8 @@ def test_spinal_export_matches_the_live_policy(spinal_export: tuple[Path, torch.
     assert spec.terminations == TerminationCfg() and spec.terminations.min_base_height == 0.12
     assert spec.joint_names[:3] == ("FR_hip_joint", "FR_thigh_joint", "FR_calf_joint")
     assert [t.name for t in spec.observation][:2] == ["cpg_r", "cpg_r_dot"]
-    assert sum(t.size for t in spec.observation) == spec.num_obs and spec.offset_action_map is None
+    assert sum(t.size for t in spec.observation) == spec.num_obs
+    assert [(h.name, h.num_obs) for h in spec.policy_heads()] == [("spinal", 64)]
     assert json.loads((folder / "metadata.json").read_text())["format"] == METADATA_FORMAT
 
 
@@ -96,15 +97,19 @@ def test_hierarchy_export_maps_obs_to_cpg_parameters_and_offsets(tmp_path: Path,
     groups = env._obs.__class__({"policy": obs, "spinal": obs[:, :64]}, batch_size=[8])
     with torch.inference_mode():
         spinal_raw, descending_raw = env.spinal_actor(groups), descending(groups)
-    env._apply_spinal(spinal_raw)
-    _, offsets_unit = env.offset_map(descending_raw)
-    env.cpg.set_offsets(*env.offset_map.command(offsets_unit).split(4, dim=1))
-    spinal_unit = env.spinal_action.clone()
+    env._apply_heads({"spinal": spinal_raw, "descending": descending_raw})
+    spinal_unit, offsets_unit = env.spinal_action.clone(), env.descending_action.clone()
     expected = torch.cat([env.cpg.mu, env.cpg.nu, env.cpg.x_off, env.cpg.z_off], dim=1)
     commands, actions = torch.jit.load(str(folder / "controller.pt"))(obs)
     assert commands.shape == (8, 16) and torch.allclose(commands, expected, atol=1e-5)
     assert torch.allclose(actions, torch.cat([spinal_unit, offsets_unit], dim=1), atol=1e-6)
     rebuilt, spec = load_controller(folder)
-    assert rebuilt.hierarchical and spec.num_obs == env.num_obs == 318 and spec.num_spinal_obs == 64
-    assert spec.offset_map().describe() == env.offset_map.describe() and spec.height_scan == cfg.height_scan
+    heads = spec.policy_heads()
+    assert (
+        [(h.name, h.num_obs) for h in heads]
+        == [("spinal", 64), ("descending", 318)]
+        == [(h.name, h.num_obs) for h in rebuilt.heads]
+    )
+    assert heads[1].action_map.describe() == env.offset_map.describe() and spec.height_scan == cfg.height_scan
+    assert spec.num_obs == env.num_obs
     assert torch.allclose(rebuilt(obs)[0], expected, atol=1e-5)

@@ -7,6 +7,7 @@ integrates eq. 1-2, maps to foot targets (eq. 3-4), solves the IK (hiercpg.cpg) 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import torch
@@ -142,15 +143,16 @@ class CentralPatternGenerator:
         self.pd.power_weight = 1.0 / decimation
         self._initial_phases = torch.tensor(cfg.initial_phases, device=self.r.device)
 
-    def set_rhythm(self, mu: torch.Tensor, nu: torch.Tensor) -> None:
-        """The spinal commands (N, 4) each: intrinsic amplitude mu and frequency nu [rad/s]."""
-        self.mu[:] = mu
-        self.nu[:] = nu
+    INPUTS = ("mu", "nu", "x_off", "z_off")
+    """What the policies set: intrinsic amplitude mu and frequency nu [rad/s] (the spinal policy), foot offsets
+    x_off, z_off of eq. 3-4 [m] (the descending policy); (N, 4) each."""
 
-    def set_offsets(self, x_off: torch.Tensor, z_off: torch.Tensor) -> None:
-        """The descending commands (N, 4) each: foot offsets x_off, z_off of eq. 3-4 [m]."""
-        self.x_off[:] = x_off
-        self.z_off[:] = z_off
+    def set_inputs(self, inputs: Mapping[str, torch.Tensor]) -> None:
+        """Set the named inputs (a subset of INPUTS, (N, 4) each); the others keep their values."""
+        for name, values in inputs.items():
+            if name not in self.INPUTS:
+                raise ValueError(f"'{name}' is not a CPG input ({', '.join(self.INPUTS)})")
+            getattr(self, name)[:] = values
 
     def reset_masked(self, mask: torch.Tensor) -> None:
         """Start the envs where mask (N,) is True standing (r = 1, zero step length) at the trot phases."""

@@ -17,7 +17,7 @@ from hiercpg import committed_policy
 from hiercpg.envs import observations as obs
 from hiercpg.envs.config import EnvCfg, HeightScanCfg, InitStateCfg
 from hiercpg.envs.legged_env import LeggedEnv
-from hiercpg.policies import ActionMap, offset_blocks, policy_contract
+from hiercpg.policies import ActionMap, PolicyHead, offset_blocks, policy_contract
 from hiercpg.sim import SimulationCfg
 from hiercpg.terrain import CurriculumTerrainCfg, TerrainCfg
 
@@ -67,11 +67,23 @@ class DescendingEnv(LeggedEnv):
     def __init__(self, cfg: DescendingEnvCfg, device: str, load_spinal_actor: SpinalActorLoader) -> None:
         if cfg.observations.terms[: len(cfg.spinal_terms)] != cfg.spinal_terms:
             raise ValueError("the descending observation must start with the spinal observation terms")
-        super().__init__(cfg, device)
         offsets = offset_blocks(cfg.offsets.x_range, cfg.offsets.z_range)
         self.offset_map = ActionMap(offsets, cfg.offsets.action_scale).to(device)
+        super().__init__(cfg, device)
         self.spinal_actor = load_spinal_actor(self._obs, self.spinal_map.size, policy_contract(self.spinal_map, None))
         self.spinal_actor.requires_grad_(False)
+
+    @property
+    def spinal_obs_columns(self) -> int:
+        """How many of the observation's first columns the spinal actor reads (its terms')."""
+        return self.obs_layout.slices[self.cfg.spinal_terms[-1].name].stop
+
+    def policy_heads(self) -> tuple[PolicyHead, ...]:
+        """The frozen spinal policy on the spinal observation's columns, then the descending one on all."""
+        return (
+            PolicyHead("spinal", self.spinal_obs_columns, self.spinal_map),
+            PolicyHead("descending", self.num_obs, self.offset_map),
+        )
 
     def policy_contract(self) -> dict:
         """The descending policy's: its action map and the height scan."""
@@ -83,14 +95,7 @@ class DescendingEnv(LeggedEnv):
         # GPU machine's; pytorch/pytorch#169477), and the frozen actor's weights need no grad either way.
         with torch.no_grad():
             spinal_raw = self.spinal_actor(self._obs)
-        self._apply_spinal(spinal_raw)
-        self._apply_offsets(actions)
-
-    def _apply_offsets(self, raw: torch.Tensor) -> None:
-        """The descending policy's raw output (N, 8) -> x_off, z_off of the CPG."""
-        commands, unit = self.offset_map(raw)
-        self.descending_action[:] = unit
-        self.cpg.set_offsets(self.offset_map.block(commands, "x_off"), self.offset_map.block(commands, "z_off"))
+        self._apply_heads({"spinal": spinal_raw, "descending": actions})
 
     def _observation_groups(self, noisy: torch.Tensor, delayed: torch.Tensor, clean: torch.Tensor) -> TensorDict:
         """'policy' (the descending input), 'spinal' (the frozen actor's: its first columns), 'critic'.
@@ -98,12 +103,11 @@ class DescendingEnv(LeggedEnv):
         The spinal actor sees what it saw in phase 1, noise included while training; cfg.delay picks
         whose inputs are delayed.
         """
-        spinal_columns = self.obs_layout.slices[self.cfg.spinal_terms[-1].name].stop
         spinal = torch.where(self.delays.spinal.unsqueeze(1), delayed, noisy)
         return TensorDict(
             {
                 "policy": torch.where(self.delays.descending.unsqueeze(1), delayed, noisy),
-                "spinal": spinal[:, :spinal_columns],
+                "spinal": spinal[:, : self.spinal_obs_columns],
                 "critic": clean,
             },
             batch_size=[self.num_envs],

@@ -18,5 +18,4 @@ class JointEnv(DescendingEnv):
     offset_actions = slice(8, 16)
 
     def _apply_actions(self, actions: torch.Tensor) -> None:
-        self._apply_spinal(actions[:, :8])
-        self._apply_offsets(actions[:, self.offset_actions])
+        self._apply_heads({"spinal": actions[:, :8], "descending": actions[:, self.offset_actions]})

@@ -27,7 +27,7 @@ from hiercpg.envs.rewards import RewardTable
 from hiercpg.envs.robot import build_model, check_joint_order, foot_sensor_columns
 from hiercpg.envs.state import RobotState, make_robot_state
 from hiercpg.log import warn
-from hiercpg.policies import ActionMap, policy_contract, rhythm_blocks
+from hiercpg.policies import ActionMap, PolicyHead, policy_contract, rhythm_blocks
 from hiercpg.sim import Simulation, TorchGraph
 from hiercpg.terrain import Terrain
 
@@ -54,8 +54,6 @@ class LeggedEnv(VecEnv):
     """A1 with a CPG spinal controller; actions are the spinal CPG parameters (mu, nu) of 4 legs."""
 
     num_actions = 8
-    offset_map: ActionMap | None = None
-    """The descending policy's action map (hierarchical envs); None in phase 1."""
 
     def __init__(self, cfg: EnvCfg, device: str) -> None:
         if cfg.num_envs < 1:
@@ -127,6 +125,8 @@ class LeggedEnv(VecEnv):
         self.delays = ObservationDelays.from_cfg(cfg.delay, self.obs_layout, n, device)
         self._obs = self._compute_observations(torch.ones(n, dtype=torch.bool, device=device))
         """Persistent observation buffers, updated in place every step (the spinal actor reads them)."""
+        self.heads = self.policy_heads()
+        self._head_actions = {"spinal": self.spinal_action, "descending": self.descending_action}
 
     # ----------------------------------------------------------------------------------------- setup
     def _make_terrain(self) -> Terrain:
@@ -229,12 +229,14 @@ class LeggedEnv(VecEnv):
 
     # ---------------------------------------------------------------------------------- step pieces
     def _apply_actions(self, actions: torch.Tensor) -> None:  # the policy's raw output (N, 8) -> mu, nu
-        self._apply_spinal(actions)
+        self._apply_heads({"spinal": actions})
 
-    def _apply_spinal(self, raw: torch.Tensor) -> None:
-        commands, unit = self.spinal_map(raw)
-        self.spinal_action[:] = unit
-        self.cpg.set_rhythm(self.spinal_map.block(commands, "mu"), self.spinal_map.block(commands, "nu"))
+    def _apply_heads(self, raw: dict[str, torch.Tensor]) -> None:
+        """Each head's raw output through its action map onto its CPG inputs, its [-1, 1] action into its buffer."""
+        for head in self.heads:
+            commands, unit = head.action_map(raw[head.name])
+            self._head_actions[head.name][:] = unit
+            self.cpg.set_inputs(head.action_map.inputs(commands))
 
     def _refresh_state(self, scan: bool = True) -> RobotState:
         """The RobotState of the simulator now; scan=False leaves the height map empty (N, 0)."""
@@ -299,6 +301,10 @@ class LeggedEnv(VecEnv):
         self.delays.set(steps, columns, spinal, descending)
         for graph in (self._pre_physics_graph, self._post_physics_graph, self._post_reset_graph):
             graph.invalidate()  # the captured work read the tensors replaced here
+
+    def policy_heads(self) -> tuple[PolicyHead, ...]:
+        """The hierarchy's policies in the order they act: here the spinal one alone, reading the whole observation."""
+        return (PolicyHead("spinal", self.num_obs, self.spinal_map),)
 
     def policy_contract(self) -> dict:
         """What this env's learned policy was trained against beyond the sizes (policy_contract())."""

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 
 from hiercpg import committed_policy
-from hiercpg.cli import ArgumentParser, add_config_overrides, config_overrides
+from hiercpg.cli import ArgumentParser, add_config_overrides, config_overrides, one_line_errors
 from hiercpg.cpg import LEG_NAMES
 from hiercpg.envs.config import FALL_CAUSES, InitStateCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg
@@ -86,14 +86,14 @@ def write_run_record(args) -> None:
     from hiercpg import ROOT_DIR
     from hiercpg.rl.runner import config_to_jsonable
 
+    root = f"{ROOT_DIR}/"
+
     def portable(value: object) -> object:  # paths inside the repository relative to its root
-        text = str(value)
-        root = f"{ROOT_DIR}/"
-        return text.replace(root, "") if isinstance(value, str | Path) else value
+        return str(value).replace(root, "") if isinstance(value, str | Path) else value
 
     source = args.policy
     flags = {k: portable(v) for k, v in vars(args).items() if k != "policy"}
-    env = json.loads(json.dumps(config_to_jsonable(source.env_cfg)).replace(f"{ROOT_DIR}/", ""))
+    env = json.loads(json.dumps(config_to_jsonable(source.env_cfg)).replace(root, ""))
     record = {
         "experiment": args.experiment,
         "task": source.task.name,
@@ -110,16 +110,13 @@ def policy_source(args, task_name: str, checkpoint: str | None, spinal_checkpoin
     """A PolicySource of a registered hierarchical task (its committed policy unless a checkpoint is named),
     with the config overrides of args (every hierarchy an experiment runs); a one-line exit on bad input."""
     from hiercpg import overrides
-    from hiercpg.cli import fail
     from hiercpg.tasks import get_task
 
-    try:
+    with one_line_errors():
         task = get_task(task_name)
         if not task.hierarchical:
             raise ValueError(f"task '{task_name}' is not a hierarchical (descending) task")
         env_cfg = overrides.apply(task.make_env_cfg(), overrides.split(config_overrides(args), ["env"])["env"])
-    except ValueError as error:
-        fail(str(error))
     return PolicySource(task, env_cfg, checkpoint or str(committed_policy(task.name)), spinal_checkpoint)
 
 

@@ -85,13 +85,12 @@ def run_speed(
 
     walk = walk_course(env, policy, duration, course_end, record)
     records = trial_records(walk, vx, spans)
-    success = walk.success()
     ended = [r["ended_in"] for r in records if not r["success"]]
     row = {
         "vx": vx,
         "trials": trials,
-        "successes": int(success.sum()),
-        "successes_contact_tilt": int(walk.success(CONTACT_AND_TILT).sum()),
+        "successes": sum(r["success"] for r in records),
+        "successes_contact_tilt": sum(r["success_contact_tilt"] for r in records),
         "falls": int(walk.first_causes.any(dim=1).sum()),
         "mean_furthest_x": round(float(walk.furthest_x.mean()), 2),
         "most_failed_in": max(set(ended), key=ended.count) if ended else "",
@@ -103,6 +102,7 @@ def trial_records(walk: CourseWalk, vx: float, spans: list[tuple[str, float, flo
     """One record per trial: success under the full rule and under contact and tilt alone, what ended it (the
     first fall causes, '' if none fired), where (x, segment index:type) and when."""
     records = []
+    success, success_contact_tilt = walk.success().tolist(), walk.success(CONTACT_AND_TILT).tolist()
     for trial in range(walk.reached.shape[0]):
         causes = [c for c, on in zip(FALL_CAUSES, walk.first_causes[trial].tolist(), strict=True) if on]
         x = float(walk.first_x[trial]) if causes else float(walk.furthest_x[trial])
@@ -110,8 +110,8 @@ def trial_records(walk: CourseWalk, vx: float, spans: list[tuple[str, float, flo
             {
                 "vx": vx,
                 "trial": trial,
-                "success": bool(walk.success()[trial]),
-                "success_contact_tilt": bool(walk.success(CONTACT_AND_TILT)[trial]),
+                "success": success[trial],
+                "success_contact_tilt": success_contact_tilt[trial],
                 "ended_by": "+".join(causes),
                 "ended_x": round(x, 3),
                 "ended_in": segment_at(spans, x),

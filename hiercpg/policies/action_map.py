@@ -81,10 +81,9 @@ class ActionMap(nn.Module):
         unit = self.unit(raw)
         return self.command(unit), unit
 
-    def block(self, commands: torch.Tensor, name: str) -> torch.Tensor:
-        """The (N, 4) columns of one block."""
-        index = [b.name for b in self.blocks].index(name)
-        return commands[:, 4 * index : 4 * index + 4]
+    def inputs(self, commands: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The CPG inputs these commands set: block name (mu, nu, x_off, z_off) -> its (N, 4) columns."""
+        return {b.name: commands[:, 4 * i : 4 * i + 4] for i, b in enumerate(self.blocks)}
 
     def describe(self) -> dict:
         """Plain data for metadata.json; ActionMap.from_description rebuilds the same map."""

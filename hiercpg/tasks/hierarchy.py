@@ -9,10 +9,23 @@ import torch
 from tensordict import TensorDict
 
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg, SpinalActorLoader
+from hiercpg.rl.config import TrainCfg
+from hiercpg.rl.joint_actor import JointActor
 from hiercpg.rl.policy import load_actor
 from hiercpg.tasks.a1_spinal import train_cfg as spinal_train_cfg
 
 SPINAL_TASK = "a1_spinal"
+
+
+def frozen_spinal_heads(env: DescendingEnv, actor: torch.nn.Module, train_cfg: TrainCfg) -> dict[str, torch.nn.Module]:
+    """Phase 2's actors by head (a Task.head_actors): the env's frozen spinal actor, the trained descending one."""
+    return {"spinal": env.spinal_actor, "descending": actor}
+
+
+def joint_heads(env: DescendingEnv, actor: JointActor, train_cfg: TrainCfg) -> dict[str, torch.nn.Module]:
+    """Phase 3's (a Task.head_actors): the spinal and the descending actor the joint actor is made of."""
+    spinal, descending = actor.split(env.get_observations(), train_cfg)
+    return {"spinal": spinal, "descending": descending}
 
 
 def frozen_spinal_actor(checkpoint: str, device: str) -> SpinalActorLoader:

@@ -9,6 +9,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from torch import nn
+
 from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.rl.config import TrainCfg
@@ -26,10 +28,19 @@ class Task:
     env_factory: Callable[[EnvCfg, str], LeggedEnv] | None = None
     """Builds the env from a config and a device (default: env_class(cfg, device)); hierarchical tasks hand
     their env the frozen spinal actor this way (hiercpg.tasks.hierarchy)."""
+    head_actors: Callable[[LeggedEnv, nn.Module, TrainCfg], dict[str, nn.Module]] | None = None
+    """(env, trained actor, train config) -> the actor of each of env.heads by name (default: the trained actor is
+    the one spinal head's); hiercpg.tasks.hierarchy has the phase 2 and 3 ones."""
 
     def make_env(self, cfg: EnvCfg, device: str) -> LeggedEnv:
         """The task's env for this config on this device."""
         return self.env_factory(cfg, device) if self.env_factory is not None else self.env_class(cfg, device)
+
+    def actors_by_head(self, env: LeggedEnv, actor: nn.Module) -> dict[str, nn.Module]:
+        """The actor of each of env.heads, given the task's trained actor (what export and play run)."""
+        if self.head_actors is None:
+            return {"spinal": actor}
+        return self.head_actors(env, actor, self.make_train_cfg())
 
     @property
     def hierarchical(self) -> bool:
