@@ -204,15 +204,8 @@ class LeggedEnv(VecEnv):
             **self.terrain.log(),
             **finished,
         }
-        return self.state, StepOutputs(
-            rewards,
-            dones,
-            time_outs,
-            tuple(log),
-            torch.stack(list(log.values())),
-            finished_count,
-            causes,
-        )
+        values = torch.stack(list(log.values()))
+        return self.state, StepOutputs(rewards, dones, time_outs, tuple(log), values, finished_count, causes)
 
     def _post_reset(self) -> RobotState:
         """Finish the resets of the envs done (after MuJoCo Warp's), then the next observation."""
