@@ -18,7 +18,7 @@ from tensordict import TensorDict
 
 from hiercpg.cpg import LEG_NAMES, LEG_SIDES, inverse_kinematics
 from hiercpg.cpg.actuation import CentralPatternGenerator
-from hiercpg.envs.config import FALL_CAUSES, EnvCfg
+from hiercpg.envs.config import EnvCfg
 from hiercpg.envs.delays import ObservationDelays
 from hiercpg.envs.kernels import RESET_NOISE_COLUMNS, reset_noise_scale, reset_pose
 from hiercpg.envs.observations import ObservationLayout
@@ -26,6 +26,7 @@ from hiercpg.envs.randomization import DomainRandomizer
 from hiercpg.envs.rewards import RewardTable
 from hiercpg.envs.robot import build_model, check_joint_order, foot_sensor_columns
 from hiercpg.envs.state import RobotState, make_robot_state
+from hiercpg.envs.termination_log import termination_shares, vx_bands
 from hiercpg.log import warn
 from hiercpg.policies import ActionMap, PolicyHead, policy_contract, rhythm_blocks
 from hiercpg.sim import Simulation, TorchGraph
@@ -95,6 +96,7 @@ class LeggedEnv(VecEnv):
         commands = cfg.commands
         ranges = torch.tensor([commands.vx_range, commands.vy_range, commands.yaw_rate_range], device=device)
         self._command_low, self._command_span = ranges[:, 0], ranges[:, 1] - ranges[:, 0]
+        self._vx_bands = vx_bands(commands.vx_range)
         self._overflow_seen = torch.zeros((), dtype=torch.int32, device=device)  # overflow bits since the last poll
         self._overflow_poll_steps = max(1, round(1.0 / self.dt))
         self.total_steps = 0
@@ -386,14 +388,8 @@ class LeggedEnv(VecEnv):
         """Count of the episodes ending now and their means (device tensors); zeroes their reward sums."""
         done = dones.float()
         count = done.sum()
-        denominator = count.clamp(min=1.0)
         stats = self.rewards.finish_episodes(done, self.cfg.episode_length_s)
         timed_out_count = (time_outs.float() * done).sum()
         self.episode_counts.add_(torch.stack([count, count - timed_out_count]))
-        timed_out = timed_out_count / denominator
-        stats["Episode_Termination/time_out"] = timed_out
-        stats["Episode_Termination/fall"] = 1.0 - timed_out
-        fell = done * (1.0 - time_outs.float())
-        for column, cause in enumerate(FALL_CAUSES):  # shares of the ended episodes; causes may coincide
-            stats[f"Episode_Termination/fall_{cause}"] = (fell * causes[:, column].float()).sum() / denominator
+        stats.update(termination_shares(done, time_outs, causes, self.commands[:, 0], self._vx_bands))
         return count, stats
