@@ -59,6 +59,13 @@ class CpgController(nn.Module):
         sizes = [head.action_map.size for head in self.heads]
         return {head.name: part for head, part in zip(self.heads, outputs.split(sizes, dim=1), strict=True)}
 
+    def cpg_inputs(self, commands: torch.Tensor) -> dict[str, torch.Tensor]:
+        """forward()'s commands as the CPG inputs they set (mu, nu, and for the hierarchy x_off, z_off)."""
+        inputs: dict[str, torch.Tensor] = {}
+        for head, head_commands in zip(self.heads, self.by_head(commands).values(), strict=True):
+            inputs.update(head.action_map.inputs(head_commands))
+        return inputs
+
 
 class _HeadPolicy(nn.Module):
     """One head in the controller: its actor on the observation's first num_obs columns, then its action map."""

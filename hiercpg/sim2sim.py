@@ -206,8 +206,7 @@ def run_speed(
             obs = ObservationLayout(terms, state).compute(state).clamp(-spec.observation_clip, spec.observation_clip)
             with torch.inference_mode():
                 commands, unit_actions = controller(obs)
-            for head, head_commands in zip(controller.heads, controller.by_head(commands).values(), strict=True):
-                cpg.set_inputs(head.action_map.inputs(head_commands))
+            cpg.set_inputs(controller.cpg_inputs(commands))
             actions = controller.by_head(unit_actions)
             cpg.begin_policy_step()
             for _ in range(spec.decimation):

@@ -60,6 +60,8 @@ def test_the_controller_runs_each_head_on_its_columns_and_splits_the_outputs_bac
     assert list(split) == ["spinal", "descending"]
     assert torch.allclose(split["descending"][:, 4:], torch.full((4, 4), 0.25))  # z_off at its upper bound
     assert torch.allclose(controller.by_head(actions)["spinal"], torch.full((4, 8), -1.0))
+    inputs = controller.cpg_inputs(commands)
+    assert list(inputs) == ["mu", "nu", "x_off", "z_off"] and torch.equal(inputs["z_off"], split["descending"][:, 4:])
     with pytest.raises(ValueError, match="at least one policy head"):
         CpgController([])
 
