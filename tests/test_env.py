@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from hiercpg import RESOURCES_DIR
-from hiercpg.envs.config import TerminationCfg
+from hiercpg.envs.config import CommandCfg, TerminationCfg
 from hiercpg.envs.legged_env import LeggedEnv
 from hiercpg.sim import SimulationCfg
 from hiercpg.tasks.a1_spinal import SPINAL_REWARDS
@@ -163,3 +163,13 @@ def test_buffer_overflow_resets_the_world_and_names_the_size_to_raise(cpu_device
     assert "raise nconmax" in err and "nconmax=1" in err and out == ""  # stderr: --json stdout stays rows only
     env.poll_overflow()
     assert capsys.readouterr().err == ""  # reported once: the poll clears what it reported
+
+
+def test_a_vx_draw_exponent_above_one_draws_slow_commands_more_often(cpu_device: str) -> None:
+    commands = CommandCfg(vx_range=(0.5, 2.0), vx_draw_exponent=2.0)
+    env = LeggedEnv(small_cfg(250, commands=commands), cpu_device)
+    vx = torch.cat([env._sample_commands()[:, 0] for _ in range(16)])
+    assert vx.min() >= 0.5 and vx.max() <= 2.0
+    assert abs((vx < 1.0).float().mean().item() - 3**-0.5) < 0.03  # P(u^2 < 1/3) = 0.577; uniform 0.333
+    with pytest.raises(ValueError, match="vx_draw_exponent must be above 0"):
+        CommandCfg(vx_draw_exponent=0.0)

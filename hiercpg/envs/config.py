@@ -32,6 +32,13 @@ class CommandCfg:
     favour_range_ends: bool = False
     """Draw each command from the arcsine distribution over its range (density highest at both ends; the outer
     tenth at each end gets 20 % of the draws, not 10 %) instead of uniformly."""
+    vx_draw_exponent: float = 1.0
+    """vx = low + u ** this * span for the draw u in [0, 1]: above 1 draws slow commands more often (2: 58 % of
+    the draws in the range's lowest third, against 33 %)."""
+
+    def __post_init__(self) -> None:
+        if not self.vx_draw_exponent > 0:
+            raise ValueError(f"commands.vx_draw_exponent must be above 0 (got {self.vx_draw_exponent})")
 
 
 @dataclass(frozen=True)
