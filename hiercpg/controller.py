@@ -61,9 +61,10 @@ class CpgController(nn.Module):
 
     def cpg_inputs(self, commands: torch.Tensor) -> dict[str, torch.Tensor]:
         """forward()'s commands as the CPG inputs they set (mu, nu, and for the hierarchy x_off, z_off)."""
+        by_head = self.by_head(commands)
         inputs: dict[str, torch.Tensor] = {}
-        for head, head_commands in zip(self.heads, self.by_head(commands).values(), strict=True):
-            inputs.update(head.action_map.inputs(head_commands))
+        for head in self.heads:
+            inputs.update(head.action_map.inputs(by_head[head.name]))
         return inputs
 
 

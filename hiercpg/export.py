@@ -79,7 +79,7 @@ def export(
     out_dir.mkdir(parents=True, exist_ok=True)
     torch.jit.script(controller).save(str(out_dir / "controller.pt"))
     _export_onnx(controller, env.num_obs, out_dir / "controller.onnx")
-    weights = {f"{head.name}_actor_state_dict": _cpu_state(actors[head.name]) for head in env.heads}
+    weights = {head.weights_key: _cpu_state(actors[head.name]) for head in env.heads}
     save_atomic(weights, out_dir / "weights.pt")
     write_metadata(out_dir / "metadata.json", controller_spec(task.name, env, task.make_train_cfg().with_plain_actor()))
     if actor_out is not None:

@@ -44,18 +44,18 @@ def load_controller(folder: Path) -> tuple[CpgController, ControllerSpec]:
     spec = read_metadata(folder)
     weights = load_tensors(folder / "weights.pt")
     heads = spec.policy_heads()
-    keys = [f"{head.name}_actor_state_dict" for head in heads]
+    keys = [head.weights_key for head in heads]
     if not isinstance(weights, dict) or not set(keys) <= set(weights):
         raise CheckpointError(f"'{folder / 'weights.pt'}' lacks the actors of its heads ({', '.join(keys)})")
     train_cfg = TrainCfg(policy=spec.policy)
 
-    def actor(head: PolicyHead, key: str) -> torch.nn.Module:
+    def actor(head: PolicyHead) -> torch.nn.Module:
         obs = TensorDict({"obs": torch.zeros(1, head.num_obs)}, batch_size=[1])
         model = make_actor(obs, ["obs"], head.action_map.size, train_cfg)
-        model.load_state_dict(weights[key])
+        model.load_state_dict(weights[head.weights_key])
         return model.as_jit()
 
-    controller = CpgController([(head, actor(head, key)) for head, key in zip(heads, keys, strict=True)])
+    controller = CpgController([(head, actor(head)) for head in heads])
     return controller.eval(), spec
 
 

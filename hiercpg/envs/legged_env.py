@@ -375,7 +375,8 @@ class LeggedEnv(VecEnv):
         unit = torch.rand(self.num_envs, 3, device=self.device)
         if self.cfg.commands.favour_range_ends:
             unit = 0.5 - 0.5 * torch.cos(torch.pi * unit)
-        unit[:, 0] = unit[:, 0].pow(self.cfg.commands.vx_draw_exponent)
+        if self.cfg.commands.vx_draw_exponent != 1.0:  # a config constant: no op in the step when unused
+            unit[:, 0] = unit[:, 0].pow(self.cfg.commands.vx_draw_exponent)
         return self._command_low + unit * self._command_span
 
     def _resample_commands_due(self) -> None:

@@ -18,10 +18,15 @@ class PolicyHead:
     """One policy of the hierarchy: its name, the observation columns it reads, the CPG inputs it sets."""
 
     name: str
-    """'spinal' or 'descending'; an export keeps its actor under '<name>_actor_state_dict'."""
+    """'spinal' or 'descending'."""
     num_obs: int
     """It reads obs[:, :num_obs] (the spinal observation is the first columns of the descending one)."""
     action_map: ActionMap
+
+    @property
+    def weights_key(self) -> str:
+        """Where an export's weights.pt keeps this head's actor."""
+        return f"{self.name}_actor_state_dict"
 
     def describe(self) -> dict:
         """Plain data for metadata.json; PolicyHead.from_description rebuilds the same head."""
