@@ -59,6 +59,8 @@ def test_a_held_command_reaches_the_descending_policy_alone(spinal_file: Path, c
         assert torch.allclose(obs["spinal"][:, command], real) and torch.allclose(obs["critic"][:, command], real)
     assert not torch.allclose(real[:, 0], torch.full((3,), 3.0))
     assert env.heads[1].held_columns == ((command.start, 3.0), (command.start + 1, 0.0), (command.start + 2, 0.0))
+    with pytest.raises(ValueError, match="held_command_vx must be a speed"):
+        dataclasses.replace(cfg, held_command_vx="fast")
 
 
 def test_actions_drive_the_offsets_and_the_spinal_actor_drives_the_cpg(spinal_file: Path, cpu_device: str) -> None:

@@ -36,7 +36,7 @@ def test_held_columns_round_trip_and_must_lie_in_the_heads_columns() -> None:
     assert rebuilt.held_columns == ((1, 3.0), (2, 0.0)) and spinal.held_columns == ()
     mask, values = held.hold_tensors()
     assert mask.tolist() == [False, True, True, False, False] and values.tolist() == [0.0, 3.0, 0.0, 0.0, 0.0]
-    with pytest.raises(ValueError, match="held columns must lie in 0 .. 4"):
+    with pytest.raises(ValueError, match=r"held columns must lie in 0 \.\. 4"):
         PolicyHead("descending", 5, descending.action_map, ((5, 1.0),))
 
 

@@ -57,6 +57,11 @@ class DescendingEnvCfg(EnvCfg):
     adapts to how the body moves, which it observes, and cannot learn a strategy per command (the spinal policy
     and the rewards keep the real command). None: it reads the real command."""
 
+    def __post_init__(self) -> None:
+        held = self.held_command_vx
+        if held is not None and (isinstance(held, bool) or not isinstance(held, int | float)):
+            raise ValueError(f"held_command_vx must be a speed in m/s or None (got {held!r})")
+
 
 SpinalActorLoader = Callable[[TensorDict, int, dict], torch.nn.Module]
 """Builds the frozen spinal actor from the env's observation groups (it reads 'spinal'), the spinal action width
