@@ -22,10 +22,10 @@ from hiercpg.cli import read_json
 from hiercpg.cpg import CpgCfg, LegGeometry
 from hiercpg.cpg.actuation import PdGains
 from hiercpg.envs.config import HeightScanCfg, TerminationCfg
-from hiercpg.policies import PolicyHead
+from hiercpg.policies import ActionMap, PolicyHead
 from hiercpg.rl.config import PolicyCfg
 
-METADATA_FORMAT = "hiercpg-controller-6"
+METADATA_FORMAT = "hiercpg-controller-5"
 
 
 class CpgController(nn.Module):
@@ -44,7 +44,7 @@ class CpgController(nn.Module):
         if not heads:
             raise ValueError("a controller needs at least one policy head")
         self.heads = tuple(head for head, _ in heads)
-        self.policies = nn.ModuleList([_HeadPolicy(actor, head) for head, actor in heads])
+        self.policies = nn.ModuleList([_HeadPolicy(actor, head.num_obs, head.action_map) for head, actor in heads])
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         commands, actions = [], []
@@ -69,24 +69,16 @@ class CpgController(nn.Module):
 
 
 class _HeadPolicy(nn.Module):
-    """One head in the controller: its actor on the observation's first num_obs columns (its held columns set to
-    their constants, as the env set them in training), then its action map."""
+    """One head in the controller: its actor on the observation's first num_obs columns, then its action map."""
 
-    def __init__(self, actor: nn.Module, head: PolicyHead) -> None:
+    def __init__(self, actor: nn.Module, num_obs: int, action_map: ActionMap) -> None:
         super().__init__()
         self.actor = actor
-        self.num_obs = head.num_obs
-        self.action_map = head.action_map
-        self.holds = bool(head.held_columns)
-        mask, values = head.hold_tensors()
-        self.register_buffer("held_mask", mask)
-        self.register_buffer("held_values", values)
+        self.num_obs = num_obs
+        self.action_map = action_map
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        head_obs = obs[:, : self.num_obs]
-        if self.holds:
-            head_obs = torch.where(self.held_mask, self.held_values, head_obs)
-        return self.action_map(self.actor(head_obs))
+        return self.action_map(self.actor(obs[:, : self.num_obs]))
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,8 @@
 
 Each item names a field through nested frozen dataclasses and gives a value, read as JSON (numbers, true,
 false, null, lists) or, where that fails, as a plain string; it must fit the field's current value (an int
-field takes an int, a float field any number, a tuple a list; an optional field also null). The config is
-never mutated: the result is a copy with dataclasses.replace along the path.
+field takes an int, a float field any number, a tuple a list). The config is never mutated: the result is a
+copy with dataclasses.replace along the path.
 """
 
 from __future__ import annotations
@@ -56,9 +56,6 @@ def _replace(node: Any, names: list[str], value: Any, item: str) -> Any:
         return dataclasses.replace(node, **{name: _replace(current, rest, value, item)})
     if dataclasses.is_dataclass(current):
         raise ValueError(f"override '{item}': '{name}' is a section; name one of its fields")
-    field_type = next(f.type for f in dataclasses.fields(node) if f.name == name)
-    if value is None and "None" in str(field_type):  # an optional field (`X | None`) may be unset with null
-        return dataclasses.replace(node, **{name: None})
     return dataclasses.replace(node, **{name: _fit(current, value, item)})
 
 

@@ -49,20 +49,6 @@ def test_observation_groups_and_the_spinal_slice(spinal_file: Path, cpu_device: 
     assert env.num_actions == 8
 
 
-def test_a_held_command_reaches_the_descending_policy_alone(spinal_file: Path, cpu_device: str) -> None:
-    cfg = dataclasses.replace(descending_cfg(spinal_file, num_envs=3), held_command_vx=1.5)
-    env = make_descending_env(cfg, cpu_device)
-    command = env.obs_layout.slices["command"]
-    for obs in (env.get_observations(), env.step(torch.zeros(3, 8))[0]):
-        real = env.state.commands * 2.0  # the command term's scale
-        assert torch.equal(obs["policy"][:, command], torch.tensor([[3.0, 0.0, 0.0]]).expand(3, -1))
-        assert torch.allclose(obs["spinal"][:, command], real) and torch.allclose(obs["critic"][:, command], real)
-    assert not torch.allclose(real[:, 0], torch.full((3,), 3.0))
-    assert env.heads[1].held_columns == ((command.start, 3.0), (command.start + 1, 0.0), (command.start + 2, 0.0))
-    with pytest.raises(ValueError, match="held_command_vx must be a speed"):
-        dataclasses.replace(cfg, held_command_vx="fast")
-
-
 def test_actions_drive_the_offsets_and_the_spinal_actor_drives_the_cpg(spinal_file: Path, cpu_device: str) -> None:
     env = make_descending_env(descending_cfg(spinal_file), cpu_device)
     spinal_obs = env.get_observations()["spinal"].clone()

@@ -29,35 +29,6 @@ def test_a_head_description_round_trips_through_json() -> None:
         assert rebuilt.action_map.describe() == head.action_map.describe()
 
 
-def test_held_columns_round_trip_and_must_lie_in_the_heads_columns() -> None:
-    spinal, descending = heads()
-    held = PolicyHead("descending", 5, descending.action_map, ((1, 3.0), (2, 0.0)))
-    rebuilt = PolicyHead.from_description(json.loads(json.dumps(held.describe())))
-    assert rebuilt.held_columns == ((1, 3.0), (2, 0.0)) and spinal.held_columns == ()
-    mask, values = held.hold_tensors()
-    assert mask.tolist() == [False, True, True, False, False] and values.tolist() == [0.0, 3.0, 0.0, 0.0, 0.0]
-    with pytest.raises(ValueError, match=r"held columns must lie in 0 \.\. 4"):
-        PolicyHead("descending", 5, descending.action_map, ((5, 1.0),))
-
-
-def test_the_controller_gives_a_head_its_held_columns_and_the_other_heads_the_real_ones() -> None:
-    spinal, descending = heads()
-    held = PolicyHead("descending", 5, descending.action_map, ((1, 3.0),))
-    torch.manual_seed(0)
-    spinal_actor, descending_actor = torch.nn.Linear(3, 8), torch.nn.Linear(5, 8)
-    controller = torch.jit.script(CpgController([(spinal, spinal_actor), (held, descending_actor)]))
-    obs = torch.randn(4, 5)
-    replaced = obs.clone()
-    replaced[:, 1] = 3.0
-    _, actions = controller(obs)
-    with torch.no_grad():
-        spinal_actions = spinal.action_map(spinal_actor(obs[:, :3]))[1]  # column 1 stays real for the spinal head
-        held_actions = held.action_map(descending_actor(replaced))[1]
-        unheld_actions = held.action_map(descending_actor(obs))[1]
-    assert torch.allclose(actions[:, :8], spinal_actions) and torch.allclose(actions[:, 8:], held_actions)
-    assert not torch.allclose(actions[:, 8:], unheld_actions)
-
-
 def test_the_cpg_sets_named_inputs_and_refuses_others(cpu_device: str) -> None:
     cfg = small_cfg(2)
     cpg = CentralPatternGenerator(2, cfg.cpg, cfg.pd, 0.001, 10, cpu_device)

@@ -20,8 +20,6 @@ def test_fields_are_set_along_the_path_on_copies() -> None:
     assert changed.commands.vx_range == (0.5, 1) and changed.terminations.min_base_height == 0.1
     assert changed.sim.native_ccd is True and cfg.sim.native_ccd is False  # the task's config is untouched
     assert cfg.sim.solver_iterations is None and cfg.terrain.courses.platform_columns == 4
-    assert overrides.apply(cfg, ["held_command_vx=null"]).held_command_vx is None  # an optional field unset
-    assert overrides.apply(cfg, ["sim.solver_iterations=2", "sim.solver_iterations=null"]).sim.solver_iterations is None
 
 
 @pytest.mark.parametrize(
@@ -30,7 +28,6 @@ def test_fields_are_set_along_the_path_on_copies() -> None:
         ("sim.solver_iteration=2", "no config field 'solver_iteration'; SimulationCfg has"),
         ("sim=2", "'sim' is a section"),
         ("num_envs=1.5", "holds int (16384), not 1.5"),
-        ("num_envs=null", "holds int (16384), not None"),
         ("sim.native_ccd=1", "holds bool (False), not 1"),
         ("observations.terms=[1]", "holds tuple"),
         ("solver_iterations", "an override is FIELD=VALUE"),

@@ -7,7 +7,6 @@ spinal observation followed by the height map, so the spinal observation is its 
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -52,15 +51,6 @@ class DescendingEnvCfg(EnvCfg):
     """The phase-1 actor (an exported actor file or a training checkpoint of a1_spinal)."""
     spinal_terms: tuple[obs.ObsTerm, ...] = ()
     """What the spinal actor reads: the first columns of the policy observation (the spinal task's terms)."""
-    held_command_vx: float | None = None
-    """If set, the descending policy's 'command' term reads (this vx [m/s], 0, ...) whatever the command: it then
-    adapts to how the body moves, which it observes, and cannot learn a strategy per command (the spinal policy
-    and the rewards keep the real command). None: it reads the real command."""
-
-    def __post_init__(self) -> None:
-        held = self.held_command_vx
-        if held is not None and (isinstance(held, bool) or not isinstance(held, int | float)):
-            raise ValueError(f"held_command_vx must be a speed in m/s or None (got {held!r})")
 
 
 SpinalActorLoader = Callable[[TensorDict, int, dict], torch.nn.Module]
@@ -92,24 +82,8 @@ class DescendingEnv(LeggedEnv):
         """The frozen spinal policy on the spinal observation's columns, then the descending one on all."""
         return (
             PolicyHead("spinal", self.spinal_obs_columns, self.spinal_map),
-            PolicyHead("descending", self.num_obs, self.offset_map, self._held_command_columns()),
+            PolicyHead("descending", self.num_obs, self.offset_map),
         )
-
-    def _held_command_columns(self) -> tuple[tuple[int, float], ...]:
-        """cfg.held_command_vx as (column, value) pairs of the observation's 'command' term (scaled as the term)."""
-        if self.cfg.held_command_vx is None:
-            return ()
-        term = next((t for t in self.cfg.observations.terms if t.name == "command"), None)
-        if term is None:
-            raise ValueError("held_command_vx needs a 'command' term in the observation")
-        columns = range(*self.obs_layout.slices["command"].indices(self.num_obs))
-        return tuple((c, (self.cfg.held_command_vx if i == 0 else 0.0) * term.scale) for i, c in enumerate(columns))
-
-    @functools.cached_property
-    def _descending_hold(self) -> tuple[torch.Tensor, torch.Tensor] | None:
-        """The descending head's held columns as (mask, values) on the device, None if it holds none."""
-        head = self.heads[-1]
-        return head.hold_tensors(self.device) if head.held_columns else None
 
     def policy_contract(self) -> dict:
         """The descending policy's: its action map and the height scan."""
@@ -127,15 +101,12 @@ class DescendingEnv(LeggedEnv):
         """'policy' (the descending input), 'spinal' (the frozen actor's: its first columns), 'critic'.
 
         The spinal actor sees what it saw in phase 1, noise included while training; cfg.delay picks
-        whose inputs are delayed; the descending head's held columns (cfg.held_command_vx) read their constants.
+        whose inputs are delayed.
         """
         spinal = torch.where(self.delays.spinal.unsqueeze(1), delayed, noisy)
-        policy = torch.where(self.delays.descending.unsqueeze(1), delayed, noisy)
-        if self._descending_hold is not None:
-            policy = torch.where(*self._descending_hold, policy)
         return TensorDict(
             {
-                "policy": policy,
+                "policy": torch.where(self.delays.descending.unsqueeze(1), delayed, noisy),
                 "spinal": spinal[:, : self.spinal_obs_columns],
                 "critic": clean,
             },

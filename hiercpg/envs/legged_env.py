@@ -125,9 +125,9 @@ class LeggedEnv(VecEnv):
         self.obs_layout = ObservationLayout(cfg.observations.terms, self.state)
         self.num_obs = self.obs_layout.size
         self.delays = ObservationDelays.from_cfg(cfg.delay, self.obs_layout, n, device)
-        self.heads = self.policy_heads()
         self._obs = self._compute_observations(torch.ones(n, dtype=torch.bool, device=device))
         """Persistent observation buffers, updated in place every step (the spinal actor reads them)."""
+        self.heads = self.policy_heads()
         self._head_actions = {"spinal": self.spinal_action, "descending": self.descending_action}
 
     # ----------------------------------------------------------------------------------------- setup

@@ -1,16 +1,14 @@
 """The hierarchy as a list of policy heads.
 
-Each head is one policy: it reads the observation's first `num_obs` columns (some held at constants) and its
-action map turns its raw output into some of the CPG's inputs (the blocks' names: mu, nu, x_off, z_off). The
-envs, the deployable controller, the export and sim2sim all iterate over the same list: phase 1 has one head
-(spinal), phase 2 and 3 two (spinal, descending).
+Each head is one policy: it reads the observation's first `num_obs` columns and its action map turns its raw
+output into some of the CPG's inputs (the blocks' names: mu, nu, x_off, z_off). The envs, the deployable
+controller, the export and sim2sim all iterate over the same list: phase 1 has one head (spinal), phase 2 and 3
+two (spinal, descending).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-import torch
 
 from hiercpg.policies.action_map import ActionMap
 
@@ -24,21 +22,6 @@ class PolicyHead:
     num_obs: int
     """It reads obs[:, :num_obs] (the spinal observation is the first columns of the descending one)."""
     action_map: ActionMap
-    held_columns: tuple[tuple[int, float], ...] = ()
-    """(column, value) pairs: observation columns this head reads as constants, whatever they hold (a1_descending's
-    policy reads a fixed velocity command, so that it cannot learn a different strategy for each command)."""
-
-    def __post_init__(self) -> None:
-        if any(not 0 <= column < self.num_obs for column, _ in self.held_columns):
-            raise ValueError(f"head '{self.name}': held columns must lie in 0 .. {self.num_obs - 1}")
-
-    def hold_tensors(self, device: str | torch.device = "cpu") -> tuple[torch.Tensor, torch.Tensor]:
-        """(mask, values), each (num_obs,): which of the head's columns are held, and what they read."""
-        mask = torch.zeros(self.num_obs, dtype=torch.bool)
-        values = torch.zeros(self.num_obs)
-        for column, value in self.held_columns:
-            mask[column], values[column] = True, value
-        return mask.to(device), values.to(device)
 
     @property
     def weights_key(self) -> str:
@@ -47,18 +30,8 @@ class PolicyHead:
 
     def describe(self) -> dict:
         """Plain data for metadata.json; PolicyHead.from_description rebuilds the same head."""
-        return {
-            "name": self.name,
-            "num_obs": self.num_obs,
-            "action_map": self.action_map.describe(),
-            "held_columns": [list(pair) for pair in self.held_columns],
-        }
+        return {"name": self.name, "num_obs": self.num_obs, "action_map": self.action_map.describe()}
 
     @classmethod
     def from_description(cls, description: dict) -> PolicyHead:
-        return cls(
-            description["name"],
-            description["num_obs"],
-            ActionMap.from_description(description["action_map"]),
-            tuple((int(column), float(value)) for column, value in description["held_columns"]),
-        )
+        return cls(description["name"], description["num_obs"], ActionMap.from_description(description["action_map"]))

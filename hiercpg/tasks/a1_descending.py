@@ -14,11 +14,7 @@ previous recipe, a1_descending_climb, is this one with z_off to +0.20 m and with
   trial at 0.5 m/s walks ~43 s on a 4 m wide walkway;
 - platform levels 0.04 m apart from 0.25 to 0.45 m, 1.24 m long (the paper course's box), on twice the envs
   of any other type, where the previous recipe's levels stalled at 0.30-0.35 m; stairs to 0.22 m risers;
-  commands drawn towards both ends of 0.5 .. 2.0 m/s, where most course trials failed;
-- the descending policy's command input held at 1.5 m/s (the spinal policy and the rewards keep the real
-  command): trained with the real one, the policy stood before the first stair at 0.5 m/s (1 of 50 crossed the
-  paper's course) while the same weights, told 1.5 m/s as the robot walked at 0.5 m/s, crossed it in 29 of 50;
-  the height map and the body's measured motion are what its offsets need.
+  commands drawn towards both ends of 0.5 .. 2.0 m/s, where most course trials failed.
 """
 
 from __future__ import annotations
@@ -61,10 +57,9 @@ TERRAIN = CurriculumTerrainCfg(courses=COURSES, type_shares=(1, 1, 2, 1, 1))
 
 
 def env_cfg() -> DescendingEnvCfg:
-    """16384 envs on a GPU; commands vx in [0.5, 2.0] m/s, favouring both ends; the descending policy reads 1.5."""
+    """16384 envs on a GPU; commands vx in [0.5, 2.0] m/s, favouring both ends."""
     return DescendingEnvCfg(
         num_envs=16384,
-        held_command_vx=1.5,
         commands=CommandCfg(favour_range_ends=True),
         observations=ObservationCfg(terms=DESCENDING_TERMS),
         rewards=RewardCfg(terms=DESCENDING_REWARDS),
@@ -88,10 +83,9 @@ def train_cfg() -> TrainCfg:
 
 def previous_recipe() -> DescendingEnvCfg:
     """a1_descending_climb's env (the recipe before this one): z_off to +0.20 m, no heading, the scan to 0.5 m
-    ahead, linear levels, equal type shares, uniform commands, the real command; the fall rule is today's."""
+    ahead, linear levels, equal type shares, uniform commands; the fall rule is today's."""
     return dataclasses.replace(
         env_cfg(),
-        held_command_vx=None,
         offsets=dataclasses.replace(OFFSETS, z_range=(-0.08, 0.20)),
         commands=CommandCfg(),
         observations=ObservationCfg(terms=(*SPINAL_TERMS, DESCENDING_TERMS[-1])),
