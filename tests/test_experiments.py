@@ -69,6 +69,7 @@ def test_success_needs_the_end_and_no_fall_cause_on_the_way() -> None:
         first_x=torch.tensor([nan, 4.0, 8.7, nan]),
         first_t=torch.tensor([nan, 3.0, 6.0, nan]),
         furthest_x=torch.tensor([20.0, 20.0, 8.7, 5.0]),
+        speed=torch.tensor([0.9, 1.6, nan, nan]),
     )
     assert walk.success().tolist() == [True, False, False, False]
     assert walk.success(("trunk_contact", "tilted")).tolist() == [True, True, False, False]
@@ -79,6 +80,10 @@ def test_success_needs_the_end_and_no_fall_cause_on_the_way() -> None:
     assert [r["ended_by"] for r in records] == ["", "low", "trunk_contact", ""]
     assert [r["ended_in"] for r in records] == ["2:flat", "0:flat", "1:box", "0:flat"]
     assert records[2]["ended_t"] == 6.0 and records[3]["ended_t"] is None and records[1]["success_contact_tilt"]
+    assert [r["speed"] for r in records] == [0.9, 1.6, None, None]
+    from hiercpg.experiments.rough_course import mean_speed
+
+    assert mean_speed(records[:2]) == 1.25 and mean_speed(records[2:]) is None
 
 
 @pytest.mark.parametrize(
@@ -159,7 +164,8 @@ def test_rough_course_command_writes_its_table_trace_and_figure(
     assert result.returncode == 0, result.stderr[-2000:]
     row = json.loads(result.stdout.strip().splitlines()[-1])
     assert set(row) == {
-        "vx", "trials", "successes", "successes_contact_tilt", "falls", "mean_furthest_x", "most_failed_in"
+        "vx", "trials", "successes", "successes_contact_tilt", "falls", "mean_furthest_x", "most_failed_in",
+        "mean_speed_successes",
     }  # fmt: skip
     assert row["trials"] == 2
     assert row["successes"] + row["falls"] <= 2 and row["successes"] <= row["successes_contact_tilt"]

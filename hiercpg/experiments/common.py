@@ -163,6 +163,9 @@ class CourseWalk:
     """Time of that step [s] (NaN if none fired)."""
     furthest_x: torch.Tensor
     """Furthest trunk x before the episode ended or the end was reached [m]."""
+    speed: torch.Tensor
+    """Mean forward speed from the start to the course's end [m/s] (NaN if the end was not reached): a success
+    counts at the commanded speed only if it was walked near it."""
 
     def success(self, causes: tuple[str, ...] = FALL_CAUSES) -> torch.Tensor:
         """Reached the end with none of these causes ever firing on the way (FALL_CAUSES: the full rule)."""
@@ -183,6 +186,8 @@ def walk_course(env: DescendingEnv, policy, duration: float, course_end: float, 
     first_x = torch.full((n,), torch.nan, device=device)
     first_t = torch.full_like(first_x, torch.nan)
     furthest = env.state.base_pos_w[:, 0].clone()
+    start_x = furthest.clone()
+    speed = torch.full_like(first_x, torch.nan)
     obs = env.get_observations()
     for step in range(round(duration / env.dt)):
         x_before = env.state.base_pos_w[:, 0].clone()  # a robot whose episode ends is reset within the step
@@ -195,12 +200,14 @@ def walk_course(env: DescendingEnv, policy, duration: float, course_end: float, 
         first_t = torch.where(first, (step + 1) * env.dt, first_t)
         furthest = torch.where(finished, furthest, torch.maximum(furthest, x_now))
         fell |= dones & ~extras["time_outs"] & ~reached
-        reached |= (env.state.base_pos_w[:, 0] > course_end - 0.3) & ~fell
+        arrived = (env.state.base_pos_w[:, 0] > course_end - 0.3) & ~fell & ~reached
+        speed = torch.where(arrived, (env.state.base_pos_w[:, 0] - start_x) / ((step + 1) * env.dt), speed)
+        reached |= arrived
         if after_step is not None:
             after_step(step, reached, fell)
         if bool((fell | reached).all()):
             break
-    return CourseWalk(reached, fell, first_causes, first_x, first_t, furthest)
+    return CourseWalk(reached, fell, first_causes, first_x, first_t, furthest, speed)
 
 
 def source_env(

@@ -70,8 +70,8 @@ def run_speed(
 
     A trial succeeds when the trunk passes the course's end with no fall cause firing on the way (the full
     rule); `successes_contact_tilt` counts those that passed with neither trunk contact nor tilt beyond the
-    limit, whatever the height test said. The row also says how far the trunk got (mean over trials) and
-    in which segment (index:type) most failed trials ended."""
+    limit, whatever the height test said. The row also says how far the trunk got (mean over trials), in
+    which segment (index:type) most failed trials ended, and how fast the successes walked (start to end)."""
     course_end = cfg.terrain.course_end
     duration = (course_end - cfg.terrain.courses.column_length) / vx * 1.5 + 4.0
     cfg = dataclasses.replace(cfg, terminations=dataclasses.replace(cfg.terminations, ends_episode=CONTACT_AND_TILT))
@@ -93,6 +93,7 @@ def run_speed(
         "successes_contact_tilt": sum(r["success_contact_tilt"] for r in records),
         "falls": int(walk.first_causes.any(dim=1).sum()),
         "mean_furthest_x": round(float(walk.furthest_x.mean()), 2),
+        "mean_speed_successes": mean_speed([r for r in records if r["success"]]),
         "most_failed_in": max(set(ended), key=ended.count) if ended else "",
     }
     return row, records, trace.rows if trace is not None else []
@@ -100,7 +101,7 @@ def run_speed(
 
 def trial_records(walk: CourseWalk, vx: float, spans: list[tuple[str, float, float]]) -> list[dict]:
     """One record per trial: success under the full rule and under contact and tilt alone, what ended it (the
-    first fall causes, '' if none fired), where (x, segment index:type) and when."""
+    first fall causes, '' if none fired), where (x, segment index:type) and when, and its start-to-end speed."""
     records = []
     success, success_contact_tilt = walk.success().tolist(), walk.success(CONTACT_AND_TILT).tolist()
     for trial in range(walk.reached.shape[0]):
@@ -117,9 +118,16 @@ def trial_records(walk: CourseWalk, vx: float, spans: list[tuple[str, float, flo
                 "ended_in": segment_at(spans, x),
                 "ended_t": round(float(walk.first_t[trial]), 2) if causes else None,
                 "furthest_x": round(float(walk.furthest_x[trial]), 3),
+                "speed": round(float(walk.speed[trial]), 3) if walk.reached[trial] else None,
             }
         )
     return records
+
+
+def mean_speed(records: list[dict]) -> float | None:
+    """Mean of the records' start-to-end speeds [m/s] (None if there are none)."""
+    speeds = [r["speed"] for r in records if r["speed"] is not None]
+    return round(sum(speeds) / len(speeds), 3) if speeds else None
 
 
 def segment_at(spans: list[tuple[str, float, float]], x: float) -> str:
@@ -197,7 +205,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 args.json,
                 f"vx={vx:.2f} m/s  successes={row['successes']}/{row['trials']} "
                 f"(contact and tilt only: {row['successes_contact_tilt']})  falls={row['falls']}  "
-                f"furthest x={row['mean_furthest_x']} m  most failed in: {row['most_failed_in'] or '-'}",
+                f"furthest x={row['mean_furthest_x']} m  most failed in: {row['most_failed_in'] or '-'}  "
+                f"successes' speed={row['mean_speed_successes'] or '-'} m/s",
             )
     write_run_record(args)
     write_csv(args.out / "rough_course.csv", rows)
