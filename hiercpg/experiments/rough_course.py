@@ -8,9 +8,9 @@ Each trial starts from a different position on the flat start; success = the tru
 course without a fall (hiercpg.envs.config.TerminationCfg); beside it, the successes under trunk contact and
 tilt alone. The course is data: a JSON list of segments in walking order (see
 hiercpg.terrain.courses.SEGMENT_FIELDS). Writes rough_course.csv, rough_course_trials.csv (per trial: what
-ended it, where, when), rough_course_trace.csv (front-right and rear-left foot x, z: spinal output,
-descending output, executed, for trial 0 at the speed nearest 0.9 m/s) and rough_course.png with the
-segments shaded.
+ended it, where, when, and its start-to-end speed), rough_course_trace.csv (front-right and rear-left foot
+x, z: spinal output, descending output, executed, for trial 0 at the speed nearest 0.9 m/s) and
+rough_course.png with the segments shaded.
 """
 
 from __future__ import annotations
