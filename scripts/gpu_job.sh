@@ -17,6 +17,8 @@
 #   keep_run TASK (that run's config, events and newest checkpoint into $RES/run_TASK/, to
 #   carry back with --resume on a fresh machine), keep_runs TASK SUFFIX (the same for every run folder
 #   whose name ends in SUFFIX, into $RES/TASK/<run>/).
+# - KEEP_RUNS='TASK SUFFIX' runs keep_runs TASK SUFFIX after the last job, inside the 20 s kept for packing,
+#   so a training job that uses its whole budget still brings its checkpoint back.
 set -uo pipefail
 export PYTHONUNBUFFERED=1
 budget=${BUDGET:-570}
@@ -73,6 +75,10 @@ for job in "$@"; do
   grep -E "^hiercpg:|^error|rror:|^\{|rc=" "$RES/job$i.log" | cut -c1-400 | tail -n 30
   pack
 done
+if [ -n "${KEEP_RUNS:-}" ]; then
+  # shellcheck disable=SC2086  # TASK and SUFFIX are two words on purpose
+  keep_runs $KEEP_RUNS; pack
+fi
 tar czf "$OUT/warp_cache.tgz" -C ~/.cache/warp . 2>/dev/null
 tar czf "$OUT/inductor_cache.tgz" -C "$TORCHINDUCTOR_CACHE_DIR" . 2>/dev/null
 echo "finished at ${SECONDS}s"
