@@ -200,8 +200,9 @@ def walk_course(env: DescendingEnv, policy, duration: float, course_end: float, 
         first_t = torch.where(first, (step + 1) * env.dt, first_t)
         furthest = torch.where(finished, furthest, torch.maximum(furthest, x_now))
         fell |= dones & ~extras["time_outs"] & ~reached
-        arrived = (env.state.base_pos_w[:, 0] > course_end - 0.3) & ~fell & ~reached
-        speed = torch.where(arrived, (env.state.base_pos_w[:, 0] - start_x) / ((step + 1) * env.dt), speed)
+        x_after = env.state.base_pos_w[:, 0]
+        arrived = (x_after > course_end - 0.3) & ~fell & ~reached
+        speed = torch.where(arrived, (x_after - start_x) / ((step + 1) * env.dt), speed)
         reached |= arrived
         if after_step is not None:
             after_step(step, reached, fell)
