@@ -342,14 +342,16 @@ def test_experiments_write_into_a_fresh_run_folder_unless_told(tmp_path: Path, m
     first = parse_experiment_args(parser, [], "rough_course")
     second = parse_experiment_args(parser, [], "rough_course")
     assert first.out.parent == tmp_path / "logs" / "experiments" / "rough_course" and first.out != second.out
-    assert first.policy.checkpoint.endswith("resources/policies/a1_descending_climb.pt")  # the best committed
-    told = parse_experiment_args(parser, ["--out", str(tmp_path / "mine"), "--task", "a1_descending"], "x")
-    assert told.out == tmp_path / "mine" and told.policy.checkpoint.endswith("resources/policies/a1_descending.pt")
-    assert told.policy.task.name == "a1_descending" and told.policy.env_cfg.offsets.z_range == (-0.08, 0.25)
+    assert first.policy.checkpoint.endswith("resources/policies/a1_descending.pt")  # the best committed
+    told = parse_experiment_args(parser, ["--out", str(tmp_path / "mine"), "--task", "a1_descending_climb"], "x")
+    assert told.out == tmp_path / "mine"
+    assert told.policy.checkpoint.endswith("resources/policies/a1_descending_climb.pt")
+    assert told.policy.task.name == "a1_descending_climb" and told.policy.env_cfg.offsets.z_range == (-0.08, 0.20)
     assert not (tmp_path / "mine").exists()  # nothing written before the results
     write_run_record(told)
     record = json.loads((tmp_path / "mine" / "config.json").read_text())  # what ran, beside the CSVs
-    assert record["task"] == "a1_descending" and record["policy"] == "resources/policies/a1_descending.pt"
+    assert record["task"] == "a1_descending_climb"
+    assert record["policy"] == "resources/policies/a1_descending_climb.pt"
     assert record["spinal_policy"].endswith("a1_spinal.pt") and record["flags"]["seed"] == 0
     engine = ["--nconmax", "80", "--njmax", "256", "--solver_iterations", "2"]
     raised = parse_experiment_args(parser, ["--out", str(tmp_path / "b"), *engine], "x")

@@ -19,7 +19,7 @@ from hiercpg.rl.policy import act
 from hiercpg.tasks import Task
 from hiercpg.terrain import CurriculumTerrainCfg
 
-DEFAULT_TASK = "a1_descending_climb"
+DEFAULT_TASK = "a1_descending"
 """The hierarchical task whose committed policy is the best one today (docs/experiments.md)."""
 
 

@@ -71,10 +71,16 @@ def env_cfg() -> DescendingEnvCfg:
 
 
 def train_cfg() -> TrainCfg:
-    """The same PPO and [512, 256, 128] networks as phase 1, init std 0.5 (x scale 0.5: a quarter of each range)."""
+    """The same PPO and [512, 256, 128] networks as phase 1, init std 0.5 (x scale 0.5: a quarter of each range).
+
+    700 iterations: the course is best early, in the curriculum's first wave. Trained on, the policy stands
+    before hard terrain at slow commands (likely because standing at 0.5 m/s still earns exp(-1) of the tracking
+    reward and never falls): its 0.5 m/s course successes go from 15 / 20 at iteration 704 to 8 at 1315 and 1 at
+    1591 (seed 4).
+    """
     return TrainCfg(
         experiment_name="a1_descending",
-        max_iterations=1500,
+        max_iterations=700,
         policy=PolicyCfg(init_std=0.5),
         cpu_max_iterations=10,
         cpu_num_envs=40,
