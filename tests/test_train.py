@@ -105,7 +105,7 @@ def test_critic_checkpoint_starts_the_value_function_from_another_run(
 def test_a_run_goes_on_from_its_exported_actor_and_critic(
     first_run: tuple[Path, subprocess.CompletedProcess], tmp_path: Path
 ) -> None:
-    """What a later session does once the run folder is gone: export both networks, start from the files."""
+    """A run on a fresh machine once the run folder is gone: export both networks, start from the files."""
     from hiercpg.export import export
 
     root, _ = first_run
