@@ -15,9 +15,10 @@
 #   cache likewise (.gpu/inductor_cache.tgz -> $OUT/inductor_cache.tgz).
 # - Helpers: newest_model TASK (the newest run's highest model_<N>.pt under logs/TASK/),
 #   keep_run TASK (that run's config, events and newest checkpoint into $RES/run_TASK/, to
-#   carry back with --resume on a fresh machine), keep_runs TASK SUFFIX (the same for every run folder
-#   whose name ends in SUFFIX, into $RES/TASK/<run>/).
-# - KEEP_RUNS='TASK SUFFIX' runs keep_runs TASK SUFFIX after the last job, inside the 20 s kept for packing,
+#   carry back with --resume on a fresh machine), keep_runs TASK SUFFIX [EVERY] (the same for every run folder
+#   whose name ends in SUFFIX, into $RES/TASK/<run>/; with EVERY also every EVERY-th checkpoint, to pick one by
+#   evaluating them later).
+# - KEEP_RUNS='TASK SUFFIX [EVERY]' runs keep_runs with them after the last job, inside the 20 s kept for packing,
 #   so a training job that uses its whole budget still brings its checkpoint back.
 set -uo pipefail
 export PYTHONUNBUFFERED=1
@@ -44,13 +45,18 @@ keep_run() {
   cp "$run"config.json "$run"events.out.* "$(newest_model "$1")" "$RES/run_$1/" 2>/dev/null
   basename "$run" > "$RES/run_$1/RUN_NAME"
 }
-keep_runs() {  # keep_runs TASK SUFFIX: every run folder logs/TASK/*SUFFIX, as keep_run does, into $RES/TASK/<run>/
+keep_runs() {  # keep_runs TASK SUFFIX [EVERY]: every run folder logs/TASK/*SUFFIX, as keep_run does, into
+  # $RES/TASK/<run>/; with EVERY also each model_<N>.pt with N a multiple of it (8 MB each: at most ~10 fit)
   local d best
   for d in logs/"$1"/*"$2"/; do
     [ -d "$d" ] || continue
     mkdir -p "$RES/$1/$(basename "$d")"
     best=$(ls "$d"model_*.pt 2>/dev/null | awk -F'model_' '{print $NF" "$0}' | sort -n | tail -1 | cut -d' ' -f2)
     cp "$d"config.json "$d"events.out.* $best "$RES/$1/$(basename "$d")/" 2>/dev/null
+    if [ -n "${3:-}" ]; then
+      ls "$d"model_*.pt 2>/dev/null | awk -F'model_' -v every="$3" '{n = $NF; sub(/\.pt$/, "", n)} n % every == 0' |
+        xargs -r cp -t "$RES/$1/$(basename "$d")/"
+    fi
   done
 }
 export -f newest_run newest_model keep_run keep_runs
