@@ -36,10 +36,8 @@ pack() {
 }
 
 newest_run() { ls -d logs/"$1"/*/ 2>/dev/null | while read -r d; do ls "$d"model_*.pt >/dev/null 2>&1 && echo "$d"; done | tail -1; }
-newest_model() {
-  local run; run=$(newest_run "$1")
-  ls "$run"model_*.pt | awk -F'model_' '{print $NF" "$0}' | sort -n | tail -1 | cut -d' ' -f2
-}
+highest_model() { ls "$1"model_*.pt 2>/dev/null | awk -F'model_' '{print $NF" "$0}' | sort -n | tail -1 | cut -d' ' -f2; }
+newest_model() { highest_model "$(newest_run "$1")"; }
 keep_run() {
   local run; run=$(newest_run "$1"); mkdir -p "$RES/run_$1"
   cp "$run"config.json "$run"events.out.* "$(newest_model "$1")" "$RES/run_$1/" 2>/dev/null
@@ -47,19 +45,18 @@ keep_run() {
 }
 keep_runs() {  # keep_runs TASK SUFFIX [EVERY]: every run folder logs/TASK/*SUFFIX, as keep_run does, into
   # $RES/TASK/<run>/; with EVERY also each model_<N>.pt with N a multiple of it (8 MB each: at most ~10 fit)
-  local d best
+  local d
   for d in logs/"$1"/*"$2"/; do
     [ -d "$d" ] || continue
     mkdir -p "$RES/$1/$(basename "$d")"
-    best=$(ls "$d"model_*.pt 2>/dev/null | awk -F'model_' '{print $NF" "$0}' | sort -n | tail -1 | cut -d' ' -f2)
-    cp "$d"config.json "$d"events.out.* $best "$RES/$1/$(basename "$d")/" 2>/dev/null
+    cp "$d"config.json "$d"events.out.* $(highest_model "$d") "$RES/$1/$(basename "$d")/" 2>/dev/null
     if [ -n "${3:-}" ]; then
       ls "$d"model_*.pt 2>/dev/null | awk -F'model_' -v every="$3" '{n = $NF; sub(/\.pt$/, "", n)} n % every == 0' |
         xargs -r cp -t "$RES/$1/$(basename "$d")/"
     fi
   done
 }
-export -f newest_run newest_model keep_run keep_runs
+export -f newest_run highest_model newest_model keep_run keep_runs
 
 for cache in .gpu/warp_cache.tgz /tmp/gpu/warp_cache.tgz; do  # carried now, or by a staging call (stage.sh)
   if [ -f "$cache" ]; then mkdir -p ~/.cache/warp && tar xzf "$cache" -C ~/.cache/warp && break; fi
