@@ -73,10 +73,15 @@ def env_cfg() -> DescendingEnvCfg:
 def train_cfg() -> TrainCfg:
     """The same PPO and [512, 256, 128] networks as phase 1, init std 0.5 (x scale 0.5: a quarter of each range).
 
-    700 iterations: the course is best early, in the curriculum's first wave. Trained on, the policy stands
-    before hard terrain at slow commands (likely because standing at 0.5 m/s still earns exp(-1) of the tracking
-    reward and never falls): its 0.5 m/s course successes go from 15 / 20 at iteration 704 to 8 at 1315 and 1 at
-    1591 (seed 4).
+    700 iterations, then a second stage resumed with a sharper tracking reward (docs/results.md):
+
+        python train.py --task a1_descending --headless
+        python train.py --task a1_descending --headless --resume --max_iterations 500 rewards.params.tracking_sigma=0.1
+
+    Trained on at sigma 0.25 the policy stands before hard terrain at slow commands (standing at 0.5 m/s still
+    earns exp(-1) = 37 % of the tracking reward; at sigma 0.1, 8 %). The second stage is best early too: the
+    committed policy is its iteration 1200; by 1396 it falls at the first stair at 0.5 m/s (course seed 4: 43 of 50
+    at 1200, 1 at 1396).
     """
     return TrainCfg(
         experiment_name="a1_descending",
