@@ -15,10 +15,10 @@
 #   cache likewise (.gpu/inductor_cache.tgz -> $OUT/inductor_cache.tgz).
 # - Helpers: newest_model TASK (the newest run's highest model_<N>.pt under logs/TASK/),
 #   keep_run TASK (that run's config, events and newest checkpoint into $RES/run_TASK/, to
-#   carry back with --resume on a fresh machine), keep_runs TASK SUFFIX [EVERY] (the same for every run folder
-#   whose name ends in SUFFIX, into $RES/TASK/<run>/; with EVERY also every EVERY-th checkpoint, to pick one by
-#   evaluating them later).
-# - KEEP_RUNS='TASK SUFFIX [EVERY]' runs keep_runs with them after the last job, inside the 20 s kept for packing,
+#   carry back with --resume on a fresh machine), keep_runs TASK NAME [EVERY] (the same for every run folder
+#   whose name holds NAME, a resumed run named NAMEb too, into $RES/TASK/<run>/; with EVERY also every EVERY-th
+#   checkpoint, to pick one by evaluating them later).
+# - KEEP_RUNS='TASK NAME [EVERY]' runs keep_runs with them after the last job, inside the 20 s kept for packing,
 #   so a training job that uses its whole budget still brings its checkpoint back.
 set -uo pipefail
 export PYTHONUNBUFFERED=1
@@ -43,10 +43,10 @@ keep_run() {
   cp "$run"config.json "$run"events.out.* "$(newest_model "$1")" "$RES/run_$1/" 2>/dev/null
   basename "$run" > "$RES/run_$1/RUN_NAME"
 }
-keep_runs() {  # keep_runs TASK SUFFIX [EVERY]: every run folder logs/TASK/*SUFFIX, as keep_run does, into
+keep_runs() {  # keep_runs TASK NAME [EVERY]: every run folder logs/TASK/*NAME*, as keep_run does, into
   # $RES/TASK/<run>/; with EVERY also each model_<N>.pt with N a multiple of it (8 MB each: at most ~10 fit)
   local d
-  for d in logs/"$1"/*"$2"/; do
+  for d in logs/"$1"/*"$2"*/; do
     [ -d "$d" ] || continue
     mkdir -p "$RES/$1/$(basename "$d")"
     cp "$d"config.json "$d"events.out.* $(highest_model "$d") "$RES/$1/$(basename "$d")/" 2>/dev/null
@@ -79,7 +79,7 @@ for job in "$@"; do
   pack
 done
 if [ -n "${KEEP_RUNS:-}" ]; then
-  # shellcheck disable=SC2086  # TASK and SUFFIX are two words on purpose
+  # shellcheck disable=SC2086  # TASK and NAME are two words on purpose
   keep_runs $KEEP_RUNS; pack
 fi
 tar czf "$OUT/warp_cache.tgz" -C ~/.cache/warp . 2>/dev/null
