@@ -40,7 +40,7 @@ highest_model() { ls "$1"model_*.pt 2>/dev/null | awk -F'model_' '{print $NF" "$
 newest_model() { highest_model "$(newest_run "$1")"; }
 keep_run() {
   local run; run=$(newest_run "$1"); mkdir -p "$RES/run_$1"
-  cp "$run"config.json "$run"events.out.* "$(newest_model "$1")" "$RES/run_$1/" 2>/dev/null
+  cp "$run"config.json "$run"events.out.* "$(highest_model "$run")" "$RES/run_$1/" 2>/dev/null
   basename "$run" > "$RES/run_$1/RUN_NAME"
 }
 keep_runs() {  # keep_runs TASK NAME [EVERY]: every run folder logs/TASK/*NAME*, as keep_run does, into
