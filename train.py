@@ -135,6 +135,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
 
     from hiercpg.rl.distributed import configure_nccl, rank_setup
     from hiercpg.rl.runner import Runner, dump_config, new_run_dir, run_name_of
+    from hiercpg.rl.stages import check_stages, follow_stages
     from hiercpg.sim import resolve_device
     from hiercpg.tasks import get_task
 
@@ -160,6 +161,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         max_iterations=max_iterations,
         experiment_name=args.experiment_name or train_cfg.experiment_name,
     )
+    check_stages(train_cfg, env_cfg)
     log_root = Path(args.log_root) / train_cfg.experiment_name
     warmup = _critic_warmup_from_flags(args)
     resume_path = checkpoint_from_flags(log_root, args.load_run, args.checkpoint) if args.resume else None
@@ -227,6 +229,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if warmup:
         runner.hold_actor(warmup)
         print(f"hiercpg: only the critic learns in the first {warmup} iterations", flush=True)
+    follow_stages(runner, train_cfg, env_cfg)
     if run_dir is not None:
         print(
             f"hiercpg: logging to {run_dir} ({time.time() - started:.1f} s after launch, "

@@ -73,6 +73,8 @@ def _fit(current: Any, value: Any, item: str) -> Any:
         value = float(value) if ok else value
     elif isinstance(current, str):
         ok = isinstance(value, str)
+    elif isinstance(current, tuple) and value == []:  # any tuple can be emptied, e.g. train.stages=[]
+        ok, value = True, ()
     elif isinstance(current, tuple):  # of numbers or strings; a tuple of terms or sections is set in code
         ok = isinstance(value, list) and all(not isinstance(v, dict | list) for v in value)
         ok = ok and not any(dataclasses.is_dataclass(c) or callable(c) for c in current)

@@ -67,6 +67,20 @@ def test_compiled_observation_and_reward_terms_match_the_functions_on_random_sta
         assert torch.allclose(tables[1].episode_sums[name], sums, atol=1e-5), name
 
 
+def test_compiled_rewards_follow_new_parameters() -> None:
+    """A training stage sets new reward parameters on a running env (LeggedEnv.set_reward_params): the compiled
+    reward code must recompile for them, not keep the values it was compiled with."""
+    state = _random_state(64, torch.Generator().manual_seed(1))
+    table = RewardTable(DESCENDING_REWARDS, RewardParams(), False, 0.01, 64, "cpu")
+    compiled = torch.compile(table.compute)
+    before = compiled(state)
+    table.params = RewardParams(tracking_sigma=0.1)
+    after = compiled(state)
+    reference = RewardTable(DESCENDING_REWARDS, RewardParams(tracking_sigma=0.1), False, 0.01, 64, "cpu")
+    assert torch.allclose(after, reference.compute(state), atol=1e-5, rtol=1e-5)
+    assert not torch.allclose(after, before, atol=1e-3)
+
+
 @pytest.fixture
 def same_random_numbers() -> Iterator[None]:
     """Compiled code draws from torch's generator as eager code does (inductor has its own by default)."""

@@ -22,6 +22,13 @@ def test_fields_are_set_along_the_path_on_copies() -> None:
     assert cfg.sim.solver_iterations is None and cfg.terrain.courses.platform_columns == 4
 
 
+def test_a_list_of_sections_can_be_emptied_but_not_filled() -> None:
+    train_cfg = get_task("a1_descending").make_train_cfg()
+    assert train_cfg.stages and overrides.apply(train_cfg, ["stages=[]"]).stages == ()
+    with pytest.raises(ValueError, match="holds tuple"):
+        overrides.apply(train_cfg, ["stages=[700]"])
+
+
 @pytest.mark.parametrize(
     ("item", "message"),
     [

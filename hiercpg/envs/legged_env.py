@@ -8,6 +8,7 @@ action path (`_apply_actions`) and the observation groups.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import NamedTuple
 
@@ -23,7 +24,7 @@ from hiercpg.envs.delays import ObservationDelays
 from hiercpg.envs.kernels import RESET_NOISE_COLUMNS, reset_noise_scale, reset_pose
 from hiercpg.envs.observations import ObservationLayout
 from hiercpg.envs.randomization import DomainRandomizer
-from hiercpg.envs.rewards import RewardTable
+from hiercpg.envs.rewards import RewardParams, RewardTable
 from hiercpg.envs.robot import build_model, check_joint_order, foot_sensor_columns
 from hiercpg.envs.state import RobotState, make_robot_state
 from hiercpg.envs.termination_log import termination_shares, vx_bands
@@ -296,6 +297,12 @@ class LeggedEnv(VecEnv):
         self.delays.set(steps, columns, spinal, descending)
         for graph in (self._pre_physics_graph, self._post_physics_graph, self._post_reset_graph):
             graph.invalidate()  # the captured work read the tensors replaced here
+
+    def set_reward_params(self, params: RewardParams) -> None:
+        """Reward parameters from the next step on (a training stage's, hiercpg/rl/stages.py)."""
+        self.cfg = dataclasses.replace(self.cfg, rewards=dataclasses.replace(self.cfg.rewards, params=params))
+        self.rewards.params = params
+        self._post_physics_graph.invalidate()  # the captured (and compiled) rewards hold the old values
 
     def policy_heads(self) -> tuple[PolicyHead, ...]:
         """The hierarchy's policies in the order they act: here the spinal one alone, reading the whole observation."""

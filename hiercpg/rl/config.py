@@ -47,6 +47,16 @@ class PolicyCfg:
 
 
 @dataclass(frozen=True)
+class TrainStage:
+    """From iteration `start` on, a run trains with `overrides` applied on top of its configs, in the command
+    line's syntax: `rewards.params.X=V` (the env's reward parameters) and `train.algorithm.entropy_coef=V`,
+    the settings a running env and PPO can take without a rebuild (hiercpg/rl/stages.py)."""
+
+    start: int
+    overrides: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class TrainCfg:
     """Runner settings; GPU sizes by default, with the CPU fallbacks that train.py picks without a GPU."""
 
@@ -57,6 +67,9 @@ class TrainCfg:
     save_interval: int = 50
     algorithm: PpoCfg = field(default_factory=PpoCfg)
     policy: PolicyCfg = field(default_factory=PolicyCfg)
+    stages: tuple[TrainStage, ...] = ()
+    """Later stages of one run's recipe, each from its start iteration on (a resumed run enters the stage its
+    iteration is in); `train.stages=[]` trains without them."""
     logger: str = "tensorboard"
     cpu_num_envs: int = 64
     """num_envs used on a machine without a GPU unless --num_envs is given."""

@@ -40,6 +40,10 @@ class SyncFreePPO(PPO):
                 state["step"] = state["step"].to(self.device, torch.float32)
         self.learning_rate = float(learning_rate)
 
+    def set_entropy_coef(self, value: float) -> None:
+        """The entropy bonus from the next update on (a training stage's)."""
+        self.entropy_coef = float(value)
+
     def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
         """rsl_rl's load; the restored learning rate (a float in rsl_rl's checkpoints) back on the device."""
         resumed = super().load(loaded_dict, load_cfg, strict)
@@ -153,6 +157,10 @@ class GraphedPPO(SyncFreePPO):
     def _place_learning_rate_on_device(self, learning_rate: float) -> None:
         super()._place_learning_rate_on_device(learning_rate)
         self._graph = None  # a new lr tensor and restored optimizer state: capture again
+
+    def set_entropy_coef(self, value: float) -> None:
+        super().set_entropy_coef(value)
+        self._graph = None  # the captured step holds the old coefficient: capture again
 
     def optimise_minibatches(self) -> torch.Tensor:
         if not self._capture:

@@ -44,8 +44,9 @@ class TorchGraph:
         return self.fn is not self._eager
 
     def invalidate(self) -> None:
-        """Capture again at the next call (after the tensors the function reads were replaced)."""
-        self._graph, self._outputs = None, None
+        """Capture again (after the tensors or values the function reads were replaced): the next call runs fn
+        outside a capture, where torch.compile may recompile for the new values, and the call after it captures."""
+        self._graph, self._outputs, self._warm = None, None, False
 
     def __call__(self) -> Any:
         if self._graph is not None:

@@ -25,7 +25,7 @@ from hiercpg.envs import observations as obs
 from hiercpg.envs import rewards as rew
 from hiercpg.envs.config import CommandCfg, HeightScanCfg, ObservationCfg, RewardCfg
 from hiercpg.envs.descending_env import DescendingEnv, DescendingEnvCfg, OffsetCfg
-from hiercpg.rl.config import PolicyCfg, TrainCfg
+from hiercpg.rl.config import PolicyCfg, TrainCfg, TrainStage
 from hiercpg.tasks.a1_spinal import SPINAL_REWARDS, SPINAL_TERMS
 from hiercpg.terrain import CourseCfg, CurriculumTerrainCfg
 
@@ -73,20 +73,18 @@ def env_cfg() -> DescendingEnvCfg:
 def train_cfg() -> TrainCfg:
     """The same PPO and [512, 256, 128] networks as phase 1, init std 0.5 (x scale 0.5: a quarter of each range).
 
-    700 iterations, then a second stage resumed with a sharper tracking reward (docs/results.md):
-
-        python train.py --task a1_descending --headless
-        python train.py --task a1_descending --headless --resume --max_iterations 500 rewards.params.tracking_sigma=0.1
-
-    Trained on at sigma 0.25 the policy stands before hard terrain at slow commands (standing at 0.5 m/s still
-    earns exp(-1) = 37 % of the tracking reward; at sigma 0.1, 8 %). The second stage is best early too: the
-    committed policy is its iteration 1200; by 1396 it falls at the first stair at 0.5 m/s (course seed 4: 43 of 50
-    at 1200, 1 at 1396).
+    1200 iterations in two stages of one run (`python train.py --task a1_descending --headless`): from iteration
+    700 on, a sharper tracking reward (sigma 0.25 -> 0.1). Trained on at sigma 0.25 the policy stands before hard
+    terrain at slow commands (standing at 0.5 m/s still earns exp(-1) = 37 % of the tracking reward; at sigma 0.1,
+    8 %). The second stage is best early: the committed policy is iteration 1200 of this recipe's lineage (stage 2
+    from iteration 705, a resumed run); by 1396 it falls at the first stair at 0.5 m/s (course seed 4: 43 of 50
+    at 1200, 1 at 1396; docs/results.md).
     """
     return TrainCfg(
         experiment_name="a1_descending",
-        max_iterations=700,
+        max_iterations=1200,
         policy=PolicyCfg(init_std=0.5),
+        stages=(TrainStage(700, ("rewards.params.tracking_sigma=0.1",)),),
         cpu_max_iterations=10,
         cpu_num_envs=40,
     )
