@@ -152,19 +152,22 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     device = resolve_device(rank.device or args.device)
     on_cpu = device == "cpu"
     num_envs = args.num_envs or (train_cfg.cpu_num_envs if on_cpu else env_cfg.num_envs)
-    max_iterations = args.max_iterations or (train_cfg.cpu_max_iterations if on_cpu else train_cfg.max_iterations)
+    warmup = _critic_warmup_from_flags(args)  # contradicting start flags before any file is looked up
+    experiment_name = args.experiment_name or train_cfg.experiment_name
+    log_root = Path(args.log_root) / experiment_name
+    resume_path = checkpoint_from_flags(log_root, args.load_run, args.checkpoint) if args.resume else None
+    resumed = load_safe(resume_path) if resume_path is not None else None
+    recipe_iterations = train_cfg.cpu_max_iterations if on_cpu else train_cfg.max_iterations
+    max_iterations = args.max_iterations or _rest_of_recipe(recipe_iterations, resumed)
     env_cfg = _env_cfg_from_flags(args, dataclasses.replace(env_cfg, num_envs=num_envs), task, items["env"])
     train_cfg = dataclasses.replace(
         train_cfg,
         algorithm=_algorithm_from_flags(args, train_cfg.algorithm),
         seed=rank.seed,
         max_iterations=max_iterations,
-        experiment_name=args.experiment_name or train_cfg.experiment_name,
+        experiment_name=experiment_name,
     )
     check_stages(train_cfg, env_cfg)
-    log_root = Path(args.log_root) / train_cfg.experiment_name
-    warmup = _critic_warmup_from_flags(args)
-    resume_path = checkpoint_from_flags(log_root, args.load_run, args.checkpoint) if args.resume else None
 
     torch.manual_seed(rank.seed)
     why = "no GPU found" if on_cpu and args.device is None else "requested" if args.device else "GPU found"
@@ -175,8 +178,8 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         flush=True,
     )
     env = task.make_env(env_cfg, device)
-    if resume_path is not None:  # validate before anything is written
-        check_compatible(load_safe(resume_path), resume_path, task.name, env.num_obs, env.num_actions)
+    if resumed is not None:  # validate before anything is written
+        check_compatible(resumed, resume_path, task.name, env.num_obs, env.num_actions)
     critic = critic_state(args.critic_checkpoint) if args.critic_checkpoint else None  # checked before writing
     curriculum = curriculum_state(args.curriculum_checkpoint) if args.curriculum_checkpoint else None
     if curriculum is not None and not env.training_state():
@@ -288,6 +291,20 @@ def _algorithm_from_flags(args: argparse.Namespace, algorithm: PpoCfg) -> PpoCfg
         check_ppo_class(args.ppo)
     flags = {"class_name": args.ppo, "entropy_coef": args.entropy_coef}
     return overrides.apply(algorithm, [f"{k}={json.dumps(v)}" for k, v in flags.items() if v is not None])
+
+
+def _rest_of_recipe(recipe_iterations: int, resumed: dict | None) -> int:
+    """Iterations to run without --max_iterations: the recipe's, or on --resume those left of it (a run stopped
+    by a time limit and resumed ends where one uninterrupted launch would, in the same stages)."""
+    if resumed is None:
+        return recipe_iterations
+    start = int(resumed.get("iter", -1)) + 1
+    if start >= recipe_iterations:
+        raise UsageError(
+            f"the resumed run is at iteration {start}, past the recipe's {recipe_iterations}; "
+            f"--max_iterations N trains N more"
+        )
+    return recipe_iterations - start
 
 
 def _critic_warmup_from_flags(args: argparse.Namespace) -> int:

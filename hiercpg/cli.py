@@ -122,7 +122,9 @@ def add_legged_gym_args(parser: argparse.ArgumentParser, training: bool = True) 
     parser.add_argument("--num_envs", type=positive_int, help="parallel environments")
     parser.add_argument("--seed", type=int, help="random seed")
     if training:
-        parser.add_argument("--max_iterations", type=positive_int, help="PPO iterations")
+        parser.add_argument(
+            "--max_iterations", type=positive_int, help="PPO iterations (default: the task's; on --resume, those left)"
+        )
         parser.add_argument("--resume", action="store_true", help="resume from a checkpoint of an earlier run")
     parser.add_argument("--load_run", help="run folder to resume/play from (default: the newest)")
     parser.add_argument("--checkpoint", help="model_<N>.pt number, or a path to a checkpoint file")

@@ -53,8 +53,11 @@ def test_a_stage_that_cannot_apply_is_refused_with_one_line(stages: tuple[TrainS
 def test_the_phase_2_recipe_is_one_run_of_two_stages() -> None:
     train_cfg, env_cfg = a1_descending.train_cfg(), a1_descending.env_cfg()
     check_stages(train_cfg, env_cfg)
-    assert configs_at(699, train_cfg, env_cfg)[1].rewards.params.tracking_sigma == 0.25
-    assert configs_at(700, train_cfg, env_cfg)[1].rewards.params.tracking_sigma == 0.1
+    values = []
+    for iteration in (699, 700):
+        stage_train, stage_env = configs_at(iteration, train_cfg, env_cfg)
+        values.append((stage_env.rewards.params.tracking_sigma, stage_train.algorithm.entropy_coef))
+    assert values == [(0.25, 0.01), (0.1, 0.001)]
     assert train_cfg.max_iterations > 700
 
 

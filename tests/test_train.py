@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -72,6 +73,23 @@ def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.
     assert (runs[-1] / "model_2.pt").exists() and not (runs[0] / "model_2.pt").exists()
     entropy = [json.loads((run / "config.json").read_text())["train"]["algorithm"]["entropy_coef"] for run in runs]
     assert entropy == [0.01, 0.002]  # the flag changes the resumed run's PPO, not the task's default
+
+
+def test_resume_without_max_iterations_ends_where_one_launch_would(
+    first_run: tuple[Path, subprocess.CompletedProcess], tmp_path: Path
+) -> None:
+    root, _ = first_run
+    first = next(run for run in sorted((root / "a1_spinal").iterdir()) if (run / "model_1.pt").exists())
+    shutil.copytree(first, tmp_path / "a1_spinal" / first.name)  # the first run, stopped after iteration 1
+    common = ("--num_envs", "8", "--device", "cpu", "--log_root", str(tmp_path), "--resume", "--load_run", first.name)
+    result = run_train(*common, "train.cpu_max_iterations=4")
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "max_iterations=2" in result.stdout and "Learning iteration 3/4" in result.stdout
+    done = run_train(*common, "--checkpoint", "1", "train.cpu_max_iterations=2")
+    assert done.returncode == 2
+    assert done.stderr.strip() == (
+        "error: the resumed run is at iteration 2, past the recipe's 2; --max_iterations N trains N more"
+    )
 
 
 def test_critic_checkpoint_starts_the_value_function_from_another_run(

@@ -73,18 +73,20 @@ def env_cfg() -> DescendingEnvCfg:
 def train_cfg() -> TrainCfg:
     """The same PPO and [512, 256, 128] networks as phase 1, init std 0.5 (x scale 0.5: a quarter of each range).
 
-    1200 iterations in two stages of one run (`python train.py --task a1_descending --headless`): from iteration
-    700 on, a sharper tracking reward (sigma 0.25 -> 0.1). Trained on at sigma 0.25 the policy stands before hard
-    terrain at slow commands (standing at 0.5 m/s still earns exp(-1) = 37 % of the tracking reward; at sigma 0.1,
-    8 %). The second stage is best early: the committed policy is iteration 1200 of this recipe's lineage (stage 2
-    from iteration 705, a resumed run); by 1396 it falls at the first stair at 0.5 m/s (course seed 4: 43 of 50
-    at 1200, 1 at 1396; docs/results.md).
+    1200 iterations in two stages of one run (`python train.py --task a1_descending --headless`); from iteration
+    700 on, a sharper tracking reward (sigma 0.25 -> 0.1) and a tenth of the entropy bonus (0.01 -> 0.001).
+    Trained on at sigma 0.25 the policy stands before hard terrain at slow commands (standing at 0.5 m/s still
+    earns exp(-1) = 37 % of the tracking reward; at sigma 0.1, 8 %). With the entropy bonus at 0.01 the second
+    stage's action std keeps growing and its slow speeds collapse after ~1300 iterations (the paper's course at
+    seed 4, 0.5 m/s: 43 of 50 at 1200, 1 at 1396); at 0.001 every checkpoint from 1000 to 1608 keeps 39-48 of 50
+    there (docs/results.md). The committed policy is iteration 1200 of a lineage whose second stage (from 705, a
+    resumed run) kept the bonus at 0.01.
     """
     return TrainCfg(
         experiment_name="a1_descending",
         max_iterations=1200,
         policy=PolicyCfg(init_std=0.5),
-        stages=(TrainStage(700, ("rewards.params.tracking_sigma=0.1",)),),
+        stages=(TrainStage(700, ("rewards.params.tracking_sigma=0.1", "train.algorithm.entropy_coef=0.001")),),
         cpu_max_iterations=10,
         cpu_num_envs=40,
     )
