@@ -69,7 +69,7 @@ class TrainCfg:
     policy: PolicyCfg = field(default_factory=PolicyCfg)
     stages: tuple[TrainStage, ...] = ()
     """Later stages of one run's recipe, each from its start iteration on (a resumed run enters the stage its
-    iteration is in); `train.stages=[]` trains without them."""
+    iteration is in), applied over the command line's overrides; `train.stages=[]` trains without them."""
     logger: str = "tensorboard"
     cpu_num_envs: int = 64
     """num_envs used on a machine without a GPU unless --num_envs is given."""
