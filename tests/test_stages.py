@@ -11,7 +11,7 @@ import pytest
 from hiercpg.rl.config import TrainCfg, TrainStage
 from hiercpg.rl.runner import Runner
 from hiercpg.rl.stages import check_stages, configs_at, describe, follow_stages
-from hiercpg.tasks import a1_descending, a1_spinal
+from hiercpg.tasks import a1_descending, a1_descending_climb, a1_joint, a1_spinal
 from tests.conftest import small_cfg
 
 SIGMA = TrainStage(3, ("rewards.params.tracking_sigma=0.1",))
@@ -59,6 +59,7 @@ def test_the_phase_2_recipe_is_one_run_of_two_stages() -> None:
         values.append((stage_env.rewards.params.tracking_sigma, stage_train.algorithm.entropy_coef))
     assert values == [(0.25, 0.01), (0.1, 0.001)]
     assert train_cfg.max_iterations > 700
+    assert a1_descending_climb.train_cfg().stages == () == a1_joint.train_cfg().stages  # trained in one stage
 
 
 def _runner(tmp_path: Path, train_cfg: TrainCfg, num_envs: int = 4) -> Runner:

@@ -18,4 +18,7 @@ def env_cfg() -> DescendingEnvCfg:
 
 
 def train_cfg() -> TrainCfg:
-    return dataclasses.replace(a1_descending.train_cfg(), experiment_name="a1_descending_climb")
+    """a1_descending's PPO and networks in one stage of 700 iterations, as this recipe was trained."""
+    return dataclasses.replace(
+        a1_descending.train_cfg(), experiment_name="a1_descending_climb", max_iterations=700, stages=()
+    )
