@@ -57,6 +57,9 @@ def test_the_update_matches_rsl_rl_ppo(desired_kl: float, cls: type[PPO]) -> Non
     ours, theirs = _algorithm(cls, "cpu", desired_kl=desired_kl), _algorithm(PPO, "cpu", desired_kl=desired_kl)
     assert torch.equal(_parameters(ours), _parameters(theirs))
     for iteration in range(3):
+        if iteration == 2:  # a training stage's new entropy bonus (hiercpg/rl/stages.py)
+            ours.set_entropy_coef(0.05)
+            theirs.entropy_coef = 0.05
         our_losses, their_losses = _rollout_and_update(ours, iteration), _rollout_and_update(theirs, iteration)
         assert our_losses.keys() == their_losses.keys()
         for key in their_losses:
@@ -116,7 +119,10 @@ def test_other_optimizers_and_extensions_are_refused() -> None:
 def test_the_graphed_update_matches_the_eager_one_on_the_gpu() -> None:
     torch.backends.cuda.matmul.allow_tf32 = False
     graphed, eager = _algorithm(GraphedPPO, "cuda"), _algorithm(SyncFreePPO, "cuda")
-    for iteration in range(4):  # eager warm-up, capture, two replays
+    for iteration in range(6):  # eager warm-up, capture, two replays; a new entropy bonus: capture, replay
+        if iteration == 4:
+            graphed.set_entropy_coef(0.05)
+            eager.set_entropy_coef(0.05)
         graphed_losses, eager_losses = (
             _rollout_and_update(graphed, iteration, "cuda"),
             _rollout_and_update(eager, iteration, "cuda"),
@@ -124,7 +130,7 @@ def test_the_graphed_update_matches_the_eager_one_on_the_gpu() -> None:
         for key in eager_losses:
             assert graphed_losses[key] == pytest.approx(eager_losses[key], rel=1e-4, abs=1e-6), (iteration, key)
         assert torch.allclose(_parameters(graphed), _parameters(eager), rtol=1e-4, atol=1e-5), iteration
-    assert graphed._graph is not None  # the last two updates replayed the captured step
+    assert graphed._graph is not None  # the last update replayed the step captured after the change
     assert torch.equal(graphed.actor.obs_normalizer._std, eager.actor.obs_normalizer._std)
 
 
