@@ -130,6 +130,32 @@ def test_a_failed_compile_ahead_warns_and_the_step_compiles_lazily(capsys, monke
     )
 
 
+@pytest.mark.parametrize("failures", [1, 2])
+def test_a_failed_capture_is_tried_once_more(capsys, monkeypatch, failures: int) -> None:
+    from hiercpg.sim import simulation
+
+    real, attempts = wp.ScopedCapture, []
+
+    class FailingCapture(real):  # the capture runs, then ends as a failed CUDA capture would
+        def __exit__(self, *exc: object) -> None:
+            super().__exit__(*exc)
+            attempts.append(1)
+            if len(attempts) <= failures:
+                raise RuntimeError("CUDA graph capture failed. Warp CUDA error 906\nmore")
+
+    monkeypatch.setattr(simulation.wp, "ScopedCapture", FailingCapture)
+    if failures == 2:  # a second failure is the error it was
+        with pytest.raises(RuntimeError, match="capture failed"):
+            make_sim(1)
+        return
+    sim = make_sim(1)
+    sim.step()
+    assert sim.uses_graph and (sim.time > 0).all()
+    assert "capturing the step failed, trying once more (CUDA graph capture failed. Warp CUDA error 906)" in (
+        capsys.readouterr().err
+    )
+
+
 def test_contact_sensor_maxmatch_caps_the_matches_and_flags_an_overflow() -> None:
     """A ball resting on the seam of two boxes touches both: one match too few sets MuJoCo Warp's
     CONTACT_MATCH bit (64, so the env resets the world); two give the model default's force."""

@@ -279,10 +279,23 @@ class Simulation:
                 return None
             gc.disable()  # a finalizer running during capture would be recorded
             try:
-                with wp.ScopedCapture(device=self.wp_device) as capture:
-                    launches()
+                return self._capture_once_more_on_failure(launches)
             finally:
                 gc.enable()
+
+    def _capture_once_more_on_failure(self, launches: Callable[[], None]) -> wp.Graph:
+        """Capture `launches`, and once more if that fails: seen once in 11 processes sharing a GPU, warp CUDA error
+        906 (a memset on the legacy stream during the capture) at env construction, the same launch then fine."""
+        try:
+            return self._capture_now(launches)
+        except RuntimeError as error:
+            warn(f"capturing the step failed, trying once more ({str(error).splitlines()[0][:200]})")
+            wp.synchronize_device(self.wp_device)
+            return self._capture_now(launches)
+
+    def _capture_now(self, launches: Callable[[], None]) -> wp.Graph:
+        with wp.ScopedCapture(device=self.wp_device) as capture:
+            launches()
         return capture.graph
 
     def _can_capture(self) -> bool:
