@@ -64,7 +64,7 @@ def test_preload_loads_the_named_warp_modules_and_skips_unknown_names() -> None:
     import warp as wp
 
     import hiercpg.cpg  # noqa: F401 (the module must be imported to be preloaded)
-    from hiercpg.sim.simulation import preload_kernels
+    from hiercpg.sim.precompile import preload_kernels
 
     assert preload_kernels("cpu", ("hiercpg.cpg", "no.such.module"), max_workers=2) == 1
     assert wp.get_module("hiercpg.cpg").execs  # loaded (compiled or read from warp's cache) on the CPU
@@ -88,7 +88,7 @@ BALL_ON_A_SEAM = """
 
 
 def test_compile_ahead_names_every_module_a_step_launches_and_runs_no_kernel() -> None:
-    from hiercpg.sim.simulation import compile_ahead
+    from hiercpg.sim.precompile import compile_ahead
 
     sim = make_sim(2)
     sim.qvel[:, 6:] = 1.0

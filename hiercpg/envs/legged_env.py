@@ -168,9 +168,7 @@ class LeggedEnv(VecEnv):
         self.total_steps += 1
         if self.total_steps % self._overflow_poll_steps == 0:
             self.poll_overflow()
-
-        values = out.log_values.clone()  # graph outputs are rewritten next step; the runner keeps these
-        log = dict(zip(out.log_names, values.unbind(), strict=True))
+        log = dict(zip(out.log_names, out.log_values.clone().unbind(), strict=True))  # the next replay rewrites them
         self.extras = {
             "time_outs": out.time_outs.clone(),
             "log": log,
@@ -356,16 +354,14 @@ class LeggedEnv(VecEnv):
 
     def _reset_state(self, mask: torch.Tensor) -> None:
         """After MuJoCo Warp's reset: a randomised nominal stance on the env's course, fresh commands."""
-        cfg = self.cfg.init_state
-        n = self.num_envs
-        sim = self.sim
+        cfg, n = self.cfg.init_state, self.num_envs
         # One draw for all of it, scaled per column: xy, yaw, roll, pitch, 12 joints, linear, angular velocity.
         noise = (2.0 * torch.rand(n, RESET_NOISE_COLUMNS, device=self.device) - 1.0) * self._reset_noise_scale
         xy = self.terrain.env_origins_w[:, :2] + noise[:, 0:2]
         ground_z = self.terrain.heights(xy)
         reset_pose(
             mask, noise, xy, ground_z, self.default_joint_pos, cfg.base_height,
-            sim.qpos, sim.qvel, self.heading_target, self.last_base_pos_w,
+            self.sim.qpos, self.sim.qvel, self.heading_target, self.last_base_pos_w,
         )  # fmt: skip
         column = mask.unsqueeze(1)
         self.cpg.reset_masked(mask)
