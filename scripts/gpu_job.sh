@@ -17,7 +17,8 @@
 #   keep_run TASK (that run's config, events and newest checkpoint into $RES/run_TASK/, to
 #   carry back with --resume on a fresh machine), keep_runs TASK NAME [EVERY] (the same for every run folder
 #   whose name holds NAME, a resumed run named NAMEb too, into $RES/TASK/<run>/; with EVERY also every EVERY-th
-#   checkpoint, to pick one by evaluating them later).
+#   checkpoint, to pick one by evaluating them later), course_evals "SEEDS" CHECKPOINT... (course evaluations in
+#   parallel, into $RES/course_*.json).
 # - KEEP_RUNS='TASK NAME [EVERY]' runs keep_runs with them after the last job, inside the 20 s kept for packing,
 #   so a training job that uses its whole budget still brings its checkpoint back.
 set -uo pipefail
@@ -56,7 +57,22 @@ keep_runs() {  # keep_runs TASK NAME [EVERY]: every run folder logs/TASK/*NAME*,
     fi
   done
 }
-export -f newest_run highest_model newest_model keep_run keep_runs
+course_evals() {  # course_evals "SEEDS" CHECKPOINT...: a1_descending on the paper's course (COURSE=file for another),
+  # 50 trials per speed, each checkpoint at each seed, in parallel processes started 20 s apart (one of 11 started
+  # together once failed its graph capture), into $RES/course_<run>_<model>_s<seed>.json (and .err)
+  local seeds=$1 checkpoint seed tag
+  shift
+  for checkpoint in "$@"; do
+    for seed in $seeds; do
+      tag="$(basename "$(dirname "$checkpoint")")_$(basename "$checkpoint" .pt)_s$seed"
+      python -m hiercpg.experiments.rough_course --task a1_descending --checkpoint "$checkpoint" --trials 50 \
+        --seed "$seed" --json ${COURSE:+--course "$COURSE"} > "$RES/course_$tag.json" 2> "$RES/course_$tag.err" &
+      sleep 20
+    done
+  done
+  wait
+}
+export -f newest_run highest_model newest_model keep_run keep_runs course_evals
 
 for cache in .gpu/warp_cache.tgz /tmp/gpu/warp_cache.tgz; do  # carried now, or by a staging call (stage.sh)
   if [ -f "$cache" ]; then mkdir -p ~/.cache/warp && tar xzf "$cache" -C ~/.cache/warp && break; fi
