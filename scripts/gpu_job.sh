@@ -58,8 +58,8 @@ keep_runs() {  # keep_runs TASK NAME [EVERY]: every run folder logs/TASK/*NAME*,
   done
 }
 course_evals() {  # course_evals "SEEDS" CHECKPOINT...: a1_descending on the paper's course (COURSE=file for another),
-  # 50 trials per speed, each checkpoint at each seed, in parallel processes started 20 s apart (one of 11 started
-  # together once failed its graph capture), into $RES/course_<run>_<model>_s<seed>.json (and .err)
+  # 50 trials per speed, each checkpoint at each seed, in parallel processes started 20 s apart (so their graph
+  # captures do not coincide), into $RES/course_<run>_<model>_s<seed>.json (and .err)
   local seeds=$1 checkpoint seed tag
   shift
   for checkpoint in "$@"; do

@@ -49,13 +49,13 @@ def started(stages: tuple[TrainStage, ...], iteration: int) -> list[TrainStage]:
 
 
 def follow_stages(runner: Runner, train_cfg: TrainCfg, env_cfg: Any) -> None:
-    """Put the runner's env and PPO in the stage of its next iteration now, and again after every iteration
+    """Put the runner's env and PPO in the stage of its next iteration now, and again wherever a stage starts
     (train_cfg and env_cfg: the configs the run was built with, before any stage)."""
     if not train_cfg.stages:
         return
     starts = {stage.start for stage in train_cfg.stages}
 
-    def enter(iteration: int, announce: bool) -> None:
+    def enter(iteration: int) -> None:
         stage_train, stage_env = configs_at(iteration, train_cfg, env_cfg)
         if stage_env.rewards.params != runner.env.cfg.rewards.params:
             runner.env.set_reward_params(stage_env.rewards.params)
@@ -65,11 +65,14 @@ def follow_stages(runner: Runner, train_cfg: TrainCfg, env_cfg: Any) -> None:
                 runner.alg.set_entropy_coef(entropy_coef)
             else:  # rsl_rl's own PPO reads the attribute at every minibatch
                 runner.alg.entropy_coef = entropy_coef
-        if announce or iteration in starts:
-            print(f"hiercpg: iteration {iteration} trains in {describe(train_cfg.stages, iteration)}", flush=True)
+        print(f"hiercpg: iteration {iteration} trains in {describe(train_cfg.stages, iteration)}", flush=True)
 
-    enter(runner.current_learning_iteration, announce=True)
-    runner.logger.after_log.append(lambda logged: enter(logged["it"] + 1, announce=False))
+    def after_iteration(logged: dict) -> None:
+        if logged["it"] + 1 in starts:  # the configs change only where a stage starts
+            enter(logged["it"] + 1)
+
+    enter(runner.current_learning_iteration)
+    runner.logger.after_log.append(after_iteration)
 
 
 def describe(stages: tuple[TrainStage, ...], iteration: int) -> str:

@@ -214,8 +214,8 @@ class Simulation:
                 gc.enable()
 
     def _capture_once_more_on_failure(self, launches: Callable[[], None]) -> wp.Graph:
-        """Capture `launches`, and once more if that fails: seen once in 11 processes sharing a GPU, warp CUDA error
-        906 (a memset on the legacy stream during the capture) at env construction, the same launch then fine."""
+        """Capture `launches`, and once more if that fails: a capture can fail once and then succeed (warp CUDA
+        error 906, a memset on the legacy stream during the capture, with other processes on the GPU)."""
         try:
             return self._capture_now(launches)
         except RuntimeError as error:
