@@ -146,17 +146,19 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
         require_video_support()
     items = overrides.split(config_overrides(args), ["env", "train"])
     env_cfg, train_cfg = task.make_env_cfg(), overrides.apply(task.make_train_cfg(), items["train"])
-    rank = rank_setup(args.distributed, args.device, train_cfg.seed if args.seed is None else args.seed)
-    if args.distributed:
-        configure_nccl()
-    device = resolve_device(rank.device or args.device)
-    on_cpu = device == "cpu"
-    num_envs = args.num_envs or (train_cfg.cpu_num_envs if on_cpu else env_cfg.num_envs)
     warmup = _critic_warmup_from_flags(args)  # contradicting start flags before any file is looked up
     experiment_name = args.experiment_name or train_cfg.experiment_name
     log_root = Path(args.log_root) / experiment_name
     resume_path = checkpoint_from_flags(log_root, args.load_run, args.checkpoint) if args.resume else None
     resumed = load_safe(resume_path) if resume_path is not None else None
+    seed = args.seed if args.seed is not None else _resumed_seed(resume_path)
+    seed = train_cfg.seed if seed is None else seed
+    rank = rank_setup(args.distributed, args.device, seed)
+    if args.distributed:
+        configure_nccl()
+    device = resolve_device(rank.device or args.device)
+    on_cpu = device == "cpu"
+    num_envs = args.num_envs or (train_cfg.cpu_num_envs if on_cpu else env_cfg.num_envs)
     recipe_iterations = train_cfg.cpu_max_iterations if on_cpu else train_cfg.max_iterations
     max_iterations = args.max_iterations or _rest_of_recipe(recipe_iterations, resumed)
     env_cfg = _env_cfg_from_flags(args, dataclasses.replace(env_cfg, num_envs=num_envs), task, items["env"])
@@ -305,6 +307,17 @@ def _rest_of_recipe(recipe_iterations: int, resumed: dict | None) -> int:
             f"--max_iterations N trains N more"
         )
     return recipe_iterations - start
+
+
+def _resumed_seed(resume_path: Path | None) -> int | None:
+    """The seed of the run a checkpoint comes from (its config.json beside it), which a resumed run keeps unless
+    --seed is given; None where there is no such file."""
+    config = resume_path.parent / "config.json" if resume_path is not None else None
+    if config is None or not config.is_file():
+        return None
+    with contextlib.suppress(ValueError, KeyError, TypeError):
+        return int(json.loads(config.read_text())["train"]["seed"])
+    return None
 
 
 def _critic_warmup_from_flags(args: argparse.Namespace) -> int:

@@ -67,18 +67,27 @@ def test_compiled_observation_and_reward_terms_match_the_functions_on_random_sta
         assert torch.allclose(tables[1].episode_sums[name], sums, atol=1e-5), name
 
 
-def test_compiled_rewards_follow_new_parameters() -> None:
+def test_compiled_rewards_follow_new_parameters_without_recompiling() -> None:
     """A training stage sets new reward parameters on a running env (LeggedEnv.set_reward_params): the compiled
-    reward code must recompile for them, not keep the values it was compiled with."""
+    (and, on a GPU, captured) reward code must use them as it is, neither keeping the old values nor needing a
+    rebuild (a recompile and re-capture mid-run crashed at 16384 envs on the GPU)."""
     state = _random_state(64, torch.Generator().manual_seed(1))
     table = RewardTable(DESCENDING_REWARDS, RewardParams(), False, 0.01, 64, "cpu")
-    compiled = torch.compile(table.compute)
+    compiles = []
+
+    def counting_backend(graph_module, example_inputs):
+        compiles.append(graph_module)
+        return graph_module.forward
+
+    compiled = torch.compile(table.compute, backend=counting_backend)
     before = compiled(state)
-    table.params = RewardParams(tracking_sigma=0.1)
+    table.params = RewardParams(tracking_sigma=0.1, max_contact_force=90.0)
     after = compiled(state)
-    reference = RewardTable(DESCENDING_REWARDS, RewardParams(tracking_sigma=0.1), False, 0.01, 64, "cpu")
+    reference = RewardTable(DESCENDING_REWARDS, table.params, False, 0.01, 64, "cpu")
     assert torch.allclose(after, reference.compute(state), atol=1e-5, rtol=1e-5)
     assert not torch.allclose(after, before, atol=1e-3)
+    assert len(compiles) == 1
+    assert table.params == RewardParams(tracking_sigma=0.1, max_contact_force=90.0)
 
 
 @pytest.fixture

@@ -73,6 +73,8 @@ def test_resume_continues_the_iteration_count(first_run: tuple[Path, subprocess.
     assert (runs[-1] / "model_2.pt").exists() and not (runs[0] / "model_2.pt").exists()
     entropy = [json.loads((run / "config.json").read_text())["train"]["algorithm"]["entropy_coef"] for run in runs]
     assert entropy == [0.01, 0.002]  # the flag changes the resumed run's PPO, not the task's default
+    assert "seed=3" in result.stdout  # the first run's seed (--seed 3), not the task's default
+    assert json.loads((runs[-1] / "config.json").read_text())["train"]["seed"] == 3
 
 
 def test_resume_without_max_iterations_ends_where_one_launch_would(

@@ -299,8 +299,7 @@ class LeggedEnv(VecEnv):
     def set_reward_params(self, params: RewardParams) -> None:
         """Reward parameters from the next step on (a training stage's, hiercpg/rl/stages.py)."""
         self.cfg = dataclasses.replace(self.cfg, rewards=dataclasses.replace(self.cfg.rewards, params=params))
-        self.rewards.params = params
-        self._post_physics_graph.invalidate()  # the captured (and compiled) rewards hold the old values
+        self.rewards.params = params  # copied in place into the tensors the captured rewards read
 
     def policy_heads(self) -> tuple[PolicyHead, ...]:
         """The hierarchy's policies in the order they act: here the spinal one alone, reading the whole observation."""

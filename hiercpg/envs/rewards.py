@@ -6,6 +6,7 @@ units of the policy dt ("10 dt" is weight 10) and the env multiplies them by dt 
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -76,7 +77,7 @@ def feet_contact_forces(s: RobotState, p: RewardParams) -> torch.Tensor:
     return -torch.sum(excess.clamp(min=0.0), dim=1)
 
 
-def _horizontal_over_vertical(s: RobotState, ratio: float) -> torch.Tensor:
+def _horizontal_over_vertical(s: RobotState, ratio: float | torch.Tensor) -> torch.Tensor:
     forces = s.foot_forces_w
     return torch.linalg.vector_norm(forces[..., :2], dim=2) > ratio * forces[..., 2].abs()
 
@@ -111,11 +112,29 @@ class RewardTable:
     ) -> None:
         self.terms = [(t.name, t.function, t.weight * dt) for t in terms if t.weight != 0.0]
         """(name, function, weight x dt) of every term with a weight."""
-        self.params, self.only_positive = params, only_positive
+        self.only_positive = only_positive
+        # The terms read the parameters from one device tensor (as 0-d views), so new values (a training stage's)
+        # are copied in place: a captured or compiled step sees them without being rebuilt.
+        self._param_names = [field.name for field in dataclasses.fields(params)]
+        self._param_values = torch.tensor([getattr(params, name) for name in self._param_names], device=device)
+        views = dict(zip(self._param_names, self._param_values.unbind(), strict=True))
+        self._param_views = type(params)(**views)
+        self._params = params
         self.names = [name for name, _, _ in self.terms]
         self._weights = torch.tensor([weight for _, _, weight in self.terms], device=device).unsqueeze(1)
         self._sums = torch.zeros(len(self.terms), num_envs, device=device)
         """(terms, N) each term's weighted sum over the running episode (one tensor: a few ops per step)."""
+
+    @property
+    def params(self) -> RewardParams:
+        """The reward parameters the terms use now."""
+        return self._params
+
+    @params.setter
+    def params(self, params: RewardParams) -> None:
+        values = [getattr(params, name) for name in self._param_names]
+        self._param_values.copy_(torch.tensor(values, dtype=self._param_values.dtype))
+        self._params = params
 
     @property
     def episode_sums(self) -> dict[str, torch.Tensor]:
@@ -126,7 +145,7 @@ class RewardTable:
         """(N,) this step's reward; each term also adds into its episode sum."""
         if not self.terms:
             return torch.zeros(state.base_pos_w.shape[0], device=state.base_pos_w.device)
-        values = torch.stack([function(state, self.params) for _, function, _ in self.terms]) * self._weights
+        values = torch.stack([function(state, self._param_views) for _, function, _ in self.terms]) * self._weights
         self._sums += values
         total = values.sum(dim=0)
         return total.clamp(min=0.0) if self.only_positive else total
