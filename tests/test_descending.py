@@ -140,7 +140,8 @@ def test_an_early_time_out_is_judged_over_the_time_it_ran(spinal_file: Path, cpu
     env.terrain.levels[:] = 3
     env.commands[:, :2] = torch.tensor([1.0, 0.0])
     env.episode_start_xy[:] = env.sim.qpos[:, 0:2] - torch.tensor([2.0, 0.0])  # both walked 2 m ...
-    env.episode_length_buf[:] = 300  # ... in 3 s of a 20 s episode
+    env.episode_length_buf[:] = env.max_episode_length  # at its time-out, started at a random length by rsl_rl,
+    env.steps_run[:] = 300  # ... in 3 s of a 20 s episode
     everyone = torch.ones(2, dtype=torch.bool)
     env._reset_terrain(everyone, time_outs=torch.tensor([True, False]))
     # A time-out after 3 s at 1 m/s asks for 1.5 m: kept. A fall is judged over the full episode (10 m): down.

@@ -85,6 +85,7 @@ class LeggedEnv(VecEnv):
 
         n = self.num_envs
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=device)
+        self.steps_run = torch.zeros_like(self.episode_length_buf)  # rsl_rl may start the buffer at random lengths
         self.commands = torch.zeros(n, 3, device=device)
         self.spinal_action = torch.zeros(n, 8, device=device)
         self.descending_action = torch.zeros(n, 8, device=device)
@@ -101,8 +102,7 @@ class LeggedEnv(VecEnv):
         self._overflow_seen = torch.zeros((), dtype=torch.int32, device=device)  # overflow bits since the last poll
         self._overflow_poll_steps = max(1, round(1.0 / self.dt))
         self.total_steps = 0
-        self.recorder = None
-        """Optional hiercpg.video.EnvRecorder, called after every step."""
+        self.recorder = None  # optional hiercpg.video.EnvRecorder, called after every step
         self.episode_counts = torch.zeros(2, device=device)  # episodes ended and falls since construction
         self._scan_points_b = None
         self._no_scan = torch.zeros(n, 0, device=device)
@@ -188,6 +188,7 @@ class LeggedEnv(VecEnv):
     def _post_physics(self) -> tuple[RobotState, StepOutputs]:
         """State, terminations, rewards and episode statistics; curriculum and courses of the envs done."""
         self.episode_length_buf += 1
+        self.steps_run += 1
         self.state = self._refresh_state(scan=False)  # the scan is taken once, after the resets
         nonfinite, overflow = self.sim.invalid_worlds()
         self._overflow_seen.bitwise_or_(self.sim.overflow_bits())  # before the resets clear them
@@ -261,8 +262,7 @@ class LeggedEnv(VecEnv):
         return self.terrain.scan(self.sim.qpos, self._scan_points_b)
 
     def poll_overflow(self) -> None:
-        """Warn about the MJWarp buffer overflows seen since the last poll (one host sync; the step polls once per
-        second of env time, the runner once per iteration), naming the sizes to raise."""
+        """Warn about MJWarp buffer overflows since the last poll (one host sync), naming the sizes to raise."""
         bits = int(self._overflow_seen.item())
         self._overflow_seen.zero_()
         if bits:
@@ -347,7 +347,7 @@ class LeggedEnv(VecEnv):
         walked = torch.linalg.vector_norm(self.sim.qpos[:, 0:2] - self.episode_start_xy, dim=1)
         duration = torch.full_like(walked, self.cfg.episode_length_s)
         if time_outs is not None:
-            duration = torch.where(time_outs, (self.episode_length_buf * self.dt).clamp(max=duration), duration)
+            duration = torch.where(time_outs, (self.steps_run * self.dt).clamp(max=duration), duration)
         commanded = torch.linalg.vector_norm(self.commands[:, :2], dim=1) * duration
         self.terrain.reset(mask, walked, commanded, update_curriculum)
 
@@ -369,7 +369,8 @@ class LeggedEnv(VecEnv):
         self.episode_start_xy[:] = torch.where(column, xy, self.episode_start_xy)
         self.spinal_action.masked_fill_(column, 0.0)
         self.descending_action.masked_fill_(column, 0.0)
-        self.episode_length_buf.masked_fill_(mask, 0)
+        for steps in (self.episode_length_buf, self.steps_run):
+            steps.masked_fill_(mask, 0)
         self.commands[:] = torch.where(column, self._sample_commands(), self.commands)
 
     def _sample_commands(self) -> torch.Tensor:
