@@ -79,8 +79,7 @@ def train_cfg() -> TrainCfg:
     earns exp(-1) = 37 % of the tracking reward; at sigma 0.1, 8 %). With the entropy bonus at 0.01 the second
     stage's action std keeps growing and its slow speeds collapse after ~1300 iterations (the paper's course at
     seed 4, 0.5 m/s: 43 of 50 at 1200, 1 at 1396); at 0.001 every checkpoint from 1000 to 1608 keeps 39-48 of 50
-    there (docs/results.md). The committed policy is iteration 1200 of a lineage whose second stage (from 705, a
-    resumed run) kept the bonus at 0.01.
+    there (docs/results.md). The committed policy is this recipe's last iteration (--seed 2).
     """
     return TrainCfg(
         experiment_name="a1_descending",
