@@ -89,3 +89,26 @@ def test_a_run_switches_its_env_and_ppo_at_the_stage_and_a_resumed_one_starts_in
     follow_stages(resumed, train_cfg, resumed.env.cfg)
     assert resumed.current_learning_iteration == 3
     assert (resumed.env.rewards.params.tracking_sigma, resumed.alg.entropy_coef) == (0.05, 0.002)
+
+
+@pytest.mark.gpu
+def test_the_recipes_stage_switch_runs_inside_a_captured_run_on_a_gpu(tmp_path: Path) -> None:
+    """a1_descending at its own env count (16384) crossing its stage start at 700 with the env step and the PPO
+    update captured: re-capturing the rewards there crashed the process (a segfault); now the switch copies the
+    reward parameters in place and only the PPO update is captured again."""
+    import torch
+
+    from tests.test_train import run_train
+
+    common = ("--task", "a1_descending", "--device", "cuda", "--headless", "--log_root", str(tmp_path))
+    first = run_train(*common, "--max_iterations", "1", "--run_name", "first")
+    assert first.returncode == 0, first.stderr[-2000:]
+    (checkpoint,) = tmp_path.glob("a1_descending/*_first/model_0.pt")
+    data = torch.load(checkpoint, weights_only=False)
+    data["iter"] = 698  # as if stopped two iterations before the stage
+    torch.save(data, checkpoint)
+    resumed = run_train(*common, "--resume", "--load_run", checkpoint.parent.name, "--max_iterations", "3")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert "iteration 699 trains in stage 1" in resumed.stdout
+    assert "iteration 700 trains in stage 2" in resumed.stdout and "Learning iteration 701" in resumed.stdout
+    assert "capture" not in resumed.stderr  # no capture fell back to eager
