@@ -59,14 +59,16 @@ keep_runs() {  # keep_runs TASK NAME [EVERY]: every run folder logs/TASK/*NAME*,
 }
 course_evals() {  # course_evals "SEEDS" CHECKPOINT...: a1_descending on the paper's course (COURSE=file for another),
   # 50 trials per speed, each checkpoint at each seed, in parallel processes started 20 s apart (so their graph
-  # captures do not coincide), into $RES/course_[<course>_]<run>_<model>_s<seed>.json (and .err)
+  # captures do not coincide), into $RES/course_[<course>_]<run>_<model>_s<seed>.json (and .err, and the folder of
+  # that name with the per-trial CSVs)
   local seeds=$1 checkpoint seed tag
   shift
   for checkpoint in "$@"; do
     for seed in $seeds; do
       tag="${COURSE:+$(basename "$COURSE" .json)_}$(basename "$(dirname "$checkpoint")")_$(basename "$checkpoint" .pt)_s$seed"
       python -m hiercpg.experiments.rough_course --task a1_descending --checkpoint "$checkpoint" --trials 50 \
-        --seed "$seed" --json ${COURSE:+--course "$COURSE"} > "$RES/course_$tag.json" 2> "$RES/course_$tag.err" &
+        --seed "$seed" --json ${COURSE:+--course "$COURSE"} --out "$RES/course_$tag" \
+        > "$RES/course_$tag.json" 2> "$RES/course_$tag.err" &
       sleep 20
     done
   done
