@@ -312,11 +312,11 @@ def _rest_of_recipe(recipe_iterations: int, resumed: dict | None) -> int:
 def _resumed_seed(resume_path: Path | None) -> int | None:
     """The seed of the run a checkpoint comes from (its config.json beside it), which a resumed run keeps unless
     --seed is given; None where there is no such file."""
-    config = resume_path.parent / "config.json" if resume_path is not None else None
-    if config is None or not config.is_file():
-        return None
+    from hiercpg.rl.runner import run_config
+
+    config = run_config(resume_path.parent) if resume_path is not None else {}
     with contextlib.suppress(ValueError, KeyError, TypeError):
-        return int(json.loads(config.read_text())["train"]["seed"])
+        return int(config["train"]["seed"])
     return None
 
 

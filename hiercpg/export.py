@@ -58,7 +58,7 @@ def export(
     """Write controller.pt, controller.onnx, weights.pt and metadata.json; returns the folder."""
     from hiercpg.eval import task_policy
     from hiercpg.rl.policy import save_actor
-    from hiercpg.rl.runner import output_dir
+    from hiercpg.rl.runner import output_dir, training_record
     from hiercpg.sim import resolve_device
     from hiercpg.tasks import get_task
 
@@ -84,7 +84,8 @@ def export(
     write_metadata(out_dir / "metadata.json", controller_spec(task.name, env, task.make_train_cfg().with_plain_actor()))
     if actor_out is not None:
         actor_out.parent.mkdir(parents=True, exist_ok=True)
-        save_actor(actor, actor_out, task.name, env.num_obs, env.num_actions, env.policy_contract())
+        contract, training = env.policy_contract(), training_record(Path(checkpoint))
+        save_actor(actor, actor_out, task.name, env.num_obs, env.num_actions, contract, training)
     if critic_out is not None:
         critic_out.parent.mkdir(parents=True, exist_ok=True)
         saved = {"critic_state_dict": critic, "infos": {"task": task.name, "source": str(checkpoint)}}

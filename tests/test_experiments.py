@@ -353,6 +353,7 @@ def test_experiments_write_into_a_fresh_run_folder_unless_told(tmp_path: Path, m
     assert record["task"] == "a1_descending_climb"
     assert record["policy"] == "resources/policies/a1_descending_climb.pt"
     assert record["spinal_policy"].endswith("a1_spinal.pt") and record["flags"]["seed"] == 0
+    assert record["policy_training"] is None  # an actor file exported before training records were written
     engine = ["--nconmax", "80", "--njmax", "256", "--solver_iterations", "2"]
     raised = parse_experiment_args(parser, ["--out", str(tmp_path / "b"), *engine], "x")
     sim = raised.policy.env_cfg.sim

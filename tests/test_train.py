@@ -121,6 +121,18 @@ def test_critic_checkpoint_starts_the_value_function_from_another_run(
     (warm,) = (tmp_path / "a1_spinal").glob("*/model_0.pt")
     assert count(warm) == count(source) + 8 * 24
 
+    # An exported actor says how it was trained beyond the recipe: its run, seed and delay randomisation.
+    from hiercpg.export import export
+    from hiercpg.rl.runner import policy_training
+
+    actor_file = tmp_path / "actor.pt"
+    export("a1_spinal", warm, tmp_path / "exported", actor_out=actor_file)
+    training = torch.load(actor_file, weights_only=True)["infos"]["training"]
+    assert training["run"] == run.name and training["checkpoint"] == "model_0.pt" and training["went_on_from"] is None
+    assert training["delay"]["max_steps"] == 3 and training["delay"]["groups"] == ["imu"]
+    assert policy_training(actor_file) == training == policy_training(warm)
+    assert policy_training(source) is not None and policy_training(source)["delay"] is None  # trained undelayed
+
 
 def test_a_run_goes_on_from_its_exported_actor_and_critic(
     first_run: tuple[Path, subprocess.CompletedProcess], tmp_path: Path

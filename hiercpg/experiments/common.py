@@ -84,7 +84,7 @@ def write_run_record(args) -> None:
     import json
 
     from hiercpg import ROOT_DIR
-    from hiercpg.rl.runner import config_to_jsonable
+    from hiercpg.rl.runner import config_to_jsonable, policy_training
 
     root = f"{ROOT_DIR}/"
 
@@ -99,6 +99,7 @@ def write_run_record(args) -> None:
         "task": source.task.name,
         "policy": portable(source.checkpoint),
         "spinal_policy": portable(source.spinal_checkpoint or source.env_cfg.spinal_checkpoint),
+        "policy_training": policy_training(source.checkpoint),
         "flags": flags,
         "env": env,
     }

@@ -57,11 +57,18 @@ def load_actor(
 
 
 def save_actor(
-    actor: MLPModel, path: str | Path, task: str, num_obs: int, num_actions: int, contract: dict | None = None
+    actor: MLPModel,
+    path: str | Path,
+    task: str,
+    num_obs: int,
+    num_actions: int,
+    contract: dict | None = None,
+    training: dict | None = None,
 ) -> None:
-    """Write only the actor (weights + observation normaliser), a small file for play and phase 2."""
+    """Write only the actor (weights + observation normaliser), a small file for play and phase 2; `training`
+    says how it was trained where that is more than its task's recipe (runner.training_record)."""
     state = {k: v.detach().cpu() for k, v in actor.state_dict().items()}
-    info = {"task": task, "num_obs": num_obs, "num_actions": num_actions, "contract": contract}
+    info = {"task": task, "num_obs": num_obs, "num_actions": num_actions, "contract": contract, "training": training}
     save_atomic({"actor_state_dict": state, "infos": info}, path)
 
 

@@ -20,6 +20,7 @@ from hiercpg.rl.checkpoints import (
     check_compatible,
     check_contract,
     load_safe,
+    load_tensors,
     save_atomic,
 )
 from hiercpg.rl.logger import DeviceLogger
@@ -208,6 +209,41 @@ def config_to_jsonable(obj: object) -> object:
     if callable(obj):
         return f"{obj.__module__}.{obj.__qualname__}"
     return obj
+
+
+def run_config(run_dir: Path) -> dict:
+    """A run folder's config.json as written by dump_config; {} where it has none or it does not read."""
+    try:
+        config = json.loads((run_dir / "config.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return config if isinstance(config, dict) else {}
+
+
+def training_record(checkpoint: Path) -> dict | None:
+    """How a run's checkpoint was trained, from the config.json beside it, for the policy file's metadata: the run,
+    its seed, the checkpoint it went on from and its sensor-delay randomisation (None where it trained undelayed);
+    None where the checkpoint has no run folder."""
+    config = run_config(checkpoint.parent)
+    if not config:
+        return None
+    delay = config.get("env", {}).get("delay") or {}
+    start = config.get("start") or {}
+    went_on_from = start.get("resume") or start.get("actor_checkpoint")
+    return {
+        "run": checkpoint.parent.name,
+        "checkpoint": checkpoint.name,
+        "seed": config.get("train", {}).get("seed"),
+        "went_on_from": f"{Path(went_on_from).parent.name}/{Path(went_on_from).name}" if went_on_from else None,
+        "delay": delay if delay.get("steps") or delay.get("max_steps") else None,
+    }
+
+
+def policy_training(path: str | Path) -> dict | None:
+    """How a policy file (export --actor_out: its metadata) or a run's checkpoint (its run's config.json) was
+    trained; None where neither says."""
+    infos = load_tensors(path, "cpu").get("infos") or {}
+    return infos.get("training") or training_record(Path(path))
 
 
 def dump_config(run_dir: Path, **configs: object) -> None:
