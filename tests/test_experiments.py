@@ -353,7 +353,8 @@ def test_experiments_write_into_a_fresh_run_folder_unless_told(tmp_path: Path, m
     assert record["task"] == "a1_descending_climb"
     assert record["policy"] == "resources/policies/a1_descending_climb.pt"
     assert record["spinal_policy"].endswith("a1_spinal.pt") and record["flags"]["seed"] == 0
-    assert record["policy_training"] is None  # an actor file exported before training records were written
+    saved = torch.load(committed_policy("a1_descending_climb"), weights_only=True)["infos"]["training"]
+    assert record["policy_training"] == saved and saved["delay_randomization"]["max_ms"] == 150  # how it trained
     engine = ["--nconmax", "80", "--njmax", "256", "--solver_iterations", "2"]
     raised = parse_experiment_args(parser, ["--out", str(tmp_path / "b"), *engine], "x")
     sim = raised.policy.env_cfg.sim
