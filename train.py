@@ -312,11 +312,12 @@ def _rest_of_recipe(recipe_iterations: int, resumed: dict | None) -> int:
 def _resumed_seed(resume_path: Path | None) -> int | None:
     """The seed of the run a checkpoint comes from (its config.json beside it), which a resumed run keeps unless
     --seed is given; None where there is no such file."""
-    from hiercpg.rl.runner import run_config
+    from hiercpg.rl.runner import training_record
 
-    config = run_config(resume_path.parent) if resume_path is not None else {}
-    with contextlib.suppress(ValueError, KeyError, TypeError):
-        return int(config["train"]["seed"])
+    if resume_path is None:
+        return None
+    with contextlib.suppress(ValueError, TypeError, AttributeError):  # no run folder, or a config of another shape
+        return int(training_record(resume_path)["seed"])
     return None
 
 

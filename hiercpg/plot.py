@@ -33,10 +33,10 @@ EPISODE_TAG_PREFIXES = ("Train/", "Episode_")
 
 def episode_iterations(run_dir: Path) -> int:
     """PPO iterations of one full episode of the run (from its config.json; 0 if it has none)."""
-    import json
+    from hiercpg.rl.runner import run_config
 
     try:
-        config = json.loads((run_dir / "config.json").read_text())
+        config = run_config(run_dir)
         env, train = config["env"], config["train"]
         policy_dt = env["physics_dt"] * env["decimation"]
         return round(env["episode_length_s"] / policy_dt / train["num_steps_per_env"])
