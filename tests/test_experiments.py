@@ -348,6 +348,13 @@ def test_experiments_write_into_a_fresh_run_folder_unless_told(tmp_path: Path, m
     assert told.policy.checkpoint.endswith("resources/policies/a1_descending_climb.pt")
     assert told.policy.task.name == "a1_descending_climb" and told.policy.env_cfg.offsets.z_range == (-0.08, 0.20)
     assert not (tmp_path / "mine").exists()  # nothing written before the results
+
+    def bad_input(args) -> None:
+        raise ValueError("the experiment's own input check failed")
+
+    with pytest.raises(SystemExit) as stopped:  # bad input is refused before a run folder is made
+        parse_experiment_args(parser, [], "checked", check=bad_input)
+    assert stopped.value.code == 2 and not (tmp_path / "logs" / "experiments" / "checked").exists()
     write_run_record(told)
     record = json.loads((tmp_path / "mine" / "config.json").read_text())  # what ran, beside the CSVs
     assert record["task"] == "a1_descending_climb"

@@ -58,14 +58,21 @@ class PolicySource:
     spinal_checkpoint: str | None = None
 
 
-def parse_experiment_args(parser: ArgumentParser, argv: list[str] | None, experiment: str):
-    """Parse, seed torch, and pick the output folder: --out, else a fresh run folder under logs/ (the
-    committed results in docs/ are only rewritten when --out names them). args.policy is the PolicySource."""
+def parse_experiment_args(parser: ArgumentParser, argv: list[str] | None, experiment: str, check=None):
+    """Parse, resolve the device, run the experiment's own input check (check(args), if given), seed torch, and
+    only then pick the output folder, so that bad input leaves no empty one behind: --out, else a fresh run
+    folder under logs/ (the committed results in docs/ are only rewritten when --out names them). args.policy
+    is the PolicySource; args.device the resolved device."""
     from hiercpg import LOGS_DIR
     from hiercpg.rl.runner import new_run_dir
+    from hiercpg.sim import resolve_device
 
     args = parser.parse_args(argv)
     args.policy = policy_source(args, args.task, args.checkpoint, args.spinal_checkpoint)
+    with one_line_errors():
+        args.device = resolve_device(args.device)
+        if check is not None:
+            check(args)
     torch.manual_seed(args.seed)
     args.out = args.out if args.out is not None else new_run_dir(LOGS_DIR / "experiments" / experiment)
     args.experiment = experiment

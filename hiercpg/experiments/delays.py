@@ -195,11 +195,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
     sources = policy_sources(args)
     if any(d <= 0 or d % 10 for d in args.delays_ms):
         fail("--delays_ms must be positive multiples of the 10 ms policy step")
-    from hiercpg.sim import resolve_device
 
     rows = []
     with one_line_errors():
-        device = resolve_device(args.device)
+        device = args.device
         steps = [d // 10 for d in args.delays_ms]
         for terrain in args.terrains:
             for name, source in sources.items():

@@ -118,10 +118,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 1.0, 1.5, 2.0], help="commanded speeds [m/s]")
     parser.add_argument("--num_envs", type=positive_int, default=20, help="robots per speed")
     args = parse_experiment_args(parser, argv, "flat_ablation")
-    from hiercpg.sim import resolve_device
 
     with one_line_errors():
-        device = resolve_device(args.device)
+        device = args.device
         foot_vx = min(args.vx, key=lambda v: abs(v - 1.0))
         rows, velocities, foot = [], {}, []
         for vx in args.vx:

@@ -100,11 +100,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
     add_compare_args(parser, "run through the same terrains")
     args = parse_experiment_args(parser, argv, "rhythm")
     sources = policy_sources(args)
-    from hiercpg.sim import resolve_device
 
     rows, trace_rows = [], []
     with one_line_errors():
-        device = resolve_device(args.device)
+        device = args.device
         for terrain in args.terrains:
             for name, source in sources.items():
                 torch.manual_seed(args.seed)  # every policy and terrain from the same draws, whatever ran before

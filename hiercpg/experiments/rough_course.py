@@ -185,11 +185,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--course", type=Path, default=DEFAULT_COURSE, help="course file (JSON list of segments)")
     parser.add_argument("--vx", type=float, nargs="+", default=[0.5, 0.9, 1.5, 2.0], help="commanded speeds [m/s]")
     parser.add_argument("--trials", type=positive_int, default=10, help="robots per speed, each from its own start")
-    args = parse_experiment_args(parser, argv, "rough_course")
-    from hiercpg.sim import resolve_device
+    args = parse_experiment_args(parser, argv, "rough_course", check=lambda a: load_course(a.course))
 
     with one_line_errors():
-        device = resolve_device(args.device)
+        device = args.device
         columns, spans = load_course(args.course)
         cfg = course_env_cfg(columns, args.policy.env_cfg)
         traced_vx = min(args.vx, key=lambda v: abs(v - 0.9))
