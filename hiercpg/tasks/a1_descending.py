@@ -73,17 +73,18 @@ def env_cfg() -> DescendingEnvCfg:
 def train_cfg() -> TrainCfg:
     """The same PPO and [512, 256, 128] networks as phase 1, init std 0.5 (x scale 0.5: a quarter of each range).
 
-    1200 iterations in two stages of one run (`python train.py --task a1_descending --headless`); from iteration
+    1800 iterations in two stages of one run (`python train.py --task a1_descending --headless`); from iteration
     700 on, a sharper tracking reward (sigma 0.25 -> 0.1) and a tenth of the entropy bonus (0.01 -> 0.001).
     Trained on at sigma 0.25 the policy stands before hard terrain at slow commands (standing at 0.5 m/s still
     earns exp(-1) = 37 % of the tracking reward; at sigma 0.1, 8 %). With the entropy bonus at 0.01 the second
     stage's action std keeps growing and its slow speeds collapse after ~1300 iterations (the paper's course at
-    seed 4, 0.5 m/s: 43 of 50 at 1200, 1 at 1396); at 0.001 every checkpoint from 1000 to 1608 keeps 39-48 of 50
-    there (docs/results.md). The committed policy is this recipe's last iteration (--seed 2).
+    seed 4, 0.5 m/s: 43 of 50 at 1200, 1 at 1396); at 0.001 they hold to 2065 at least. The second stage runs
+    to 1800 because the platforms master only there (at 1199 their mean level is 6.24 with 32 % on the top
+    three rows, at 1800 6.85 and 69 %; docs/results.md). The committed policy is this recipe's seed-2 lineage at 1800.
     """
     return TrainCfg(
         experiment_name="a1_descending",
-        max_iterations=1200,
+        max_iterations=1800,
         policy=PolicyCfg(init_std=0.5),
         stages=(TrainStage(700, ("rewards.params.tracking_sigma=0.1", "train.algorithm.entropy_coef=0.001")),),
         cpu_max_iterations=10,
