@@ -1,5 +1,6 @@
 """Dotted overrides of config fields, the one path by which every tool changes a task's config:
-`sim.solver_iterations=2`, `terrain.courses.platform_columns=4`, `commands.vx_range=[0.5,1.0]`.
+`sim.solver_iterations=2`, `terrain.courses.platform_columns=4`, `commands.vx_range=[0.5,1.0]`;
+a term in a list of named terms by its name: `rewards.terms.feet_stumble.weight=5`.
 
 Each item names a field through nested frozen dataclasses and gives a value, read as JSON (numbers, true,
 false, null, lists) or, where that fails, as a plain string; it must fit the field's current value (an int
@@ -52,11 +53,30 @@ def _replace(node: Any, names: list[str], value: Any, item: str) -> Any:
         known = f"; {type(node).__name__} has {', '.join(fields)}" if fields else ""
         raise ValueError(f"override '{item}': no config field '{name}'{known}")
     current = getattr(node, name)
+    if rest and _is_named_list(current):
+        return dataclasses.replace(node, **{name: _replace_named(current, rest, value, item)})
     if rest:
         return dataclasses.replace(node, **{name: _replace(current, rest, value, item)})
     if dataclasses.is_dataclass(current):
         raise ValueError(f"override '{item}': '{name}' is a section; name one of its fields")
     return dataclasses.replace(node, **{name: _fit(current, value, item)})
+
+
+def _is_named_list(value: Any) -> bool:
+    """A tuple of named dataclasses (reward or observation terms): its items are addressed by name."""
+    if not isinstance(value, tuple) or not value:
+        return False
+    return all(dataclasses.is_dataclass(v) and hasattr(v, "name") for v in value)
+
+
+def _replace_named(items: tuple, names: list[str], value: Any, item: str) -> tuple:
+    """items with the one named names[0] changed along names[1:] (`rewards.terms.feet_stumble.weight=5`)."""
+    known = [v.name for v in items]
+    if names[0] not in known:
+        raise ValueError(f"override '{item}': no term '{names[0]}'; the terms are {', '.join(known)}")
+    if len(names) == 1:
+        raise ValueError(f"override '{item}': '{names[0]}' is a term; name one of its fields")
+    return tuple(_replace(v, names[1:], value, item) if v.name == names[0] else v for v in items)
 
 
 def _fit(current: Any, value: Any, item: str) -> Any:

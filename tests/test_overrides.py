@@ -63,3 +63,20 @@ def test_train_takes_overrides_and_records_them(tmp_path) -> None:
     assert config["env"]["sim"]["solver_iterations"] == 3 and config["train"]["algorithm"]["gamma"] == 0.98
     bad = subprocess.run([*command[:-2], "sim.solvr=3"], capture_output=True, text=True, cwd=ROOT_DIR, timeout=600)
     assert bad.returncode == 2 and "no config field 'solvr'" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_a_term_is_addressed_by_name() -> None:
+    env_cfg = get_task("a1_descending").make_env_cfg()
+    changed = overrides.apply(env_cfg, ["rewards.terms.feet_stumble.weight=5", "observations.terms.height_map.noise=0"])
+    weights = {t.name: t.weight for t in changed.rewards.terms}
+    assert weights["feet_stumble"] == 5.0
+    assert {n: w for n, w in weights.items() if n != "feet_stumble"} == {
+        t.name: t.weight for t in env_cfg.rewards.terms if t.name != "feet_stumble"
+    }
+    assert next(t for t in changed.observations.terms if t.name == "height_map").noise == 0.0
+    with pytest.raises(ValueError, match=r"no term 'feet_stumbel'; the terms are .*feet_stumble"):
+        overrides.apply(env_cfg, ["rewards.terms.feet_stumbel.weight=5"])
+    with pytest.raises(ValueError, match="'feet_stumble' is a term"):
+        overrides.apply(env_cfg, ["rewards.terms.feet_stumble=5"])
+    with pytest.raises(ValueError, match="holds function"):
+        overrides.apply(env_cfg, ["rewards.terms.feet_stumble.function=x"])
