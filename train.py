@@ -33,6 +33,7 @@ from hiercpg.rl.checkpoints import (  # noqa: E402
     critic_state,
     curriculum_state,
     load_safe,
+    widen_inputs,
 )
 
 if TYPE_CHECKING:
@@ -93,6 +94,12 @@ def main(argv: list[str] | None = None) -> Path | None:
     parser.add_argument(
         "--critic_checkpoint",
         help="start the critic from this model_<N>.pt of another run (e.g. a1_joint from its phase-2 run)",
+    )
+    parser.add_argument(
+        "--widen_obs",
+        action="store_true",
+        help="with --actor_checkpoint/--critic_checkpoint of a policy with fewer observations (the task appends "
+        "terms): the new inputs start with zero weights, so the policy acts as the one loaded",
     )
     parser.add_argument(
         "--curriculum_checkpoint",
@@ -183,12 +190,21 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if resumed is not None:  # validate before anything is written
         check_compatible(resumed, resume_path, task.name, env.num_obs, env.num_actions)
     critic = critic_state(args.critic_checkpoint) if args.critic_checkpoint else None  # checked before writing
+    if critic is not None and args.widen_obs:
+        critic = widen_inputs(critic, env.num_obs, args.critic_checkpoint)
     curriculum = curriculum_state(args.curriculum_checkpoint) if args.curriculum_checkpoint else None
     if curriculum is not None and not env.training_state():
         raise UsageError(f"task '{task.name}' has no terrain curriculum for --curriculum_checkpoint")
     actor = None
     if args.actor_checkpoint:  # checked before writing
         actor = load_safe(args.actor_checkpoint, map_location=device)
+        if args.widen_obs:
+            state = widen_inputs(actor["actor_state_dict"], env.num_obs, args.actor_checkpoint)
+            actor = {
+                **actor,
+                "actor_state_dict": state,
+                "infos": {**(actor.get("infos") or {}), "num_obs": env.num_obs},
+            }
         check_compatible(actor, args.actor_checkpoint, task.name, env.num_obs, env.num_actions)
         check_contract(actor, args.actor_checkpoint, env.policy_contract())
     # A resumed run keeps the name of the run it goes on from, so scripts that look for it by name find it.
@@ -329,6 +345,8 @@ def _critic_warmup_from_flags(args: argparse.Namespace) -> int:
         raise UsageError("--actor_checkpoint starts a new run; a resumed run brings its own actor")
     if args.curriculum_checkpoint and args.resume:
         raise UsageError("--curriculum_checkpoint starts a new run; a resumed run brings its own curriculum")
+    if args.widen_obs and not (args.actor_checkpoint or args.critic_checkpoint):
+        raise UsageError("--widen_obs applies to --actor_checkpoint and --critic_checkpoint")
     if args.critic_warmup is not None and args.critic_warmup < 0:
         raise UsageError(f"--critic_warmup must be 0 or more (got {args.critic_warmup})")
     if args.critic_warmup is not None:

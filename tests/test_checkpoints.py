@@ -9,7 +9,14 @@ from pathlib import Path
 import pytest
 import torch
 
-from hiercpg.rl.checkpoints import CheckpointError, check_compatible, find_checkpoint, load_safe, save_atomic
+from hiercpg.rl.checkpoints import (
+    CheckpointError,
+    check_compatible,
+    find_checkpoint,
+    load_safe,
+    save_atomic,
+    widen_inputs,
+)
 
 
 class _WritesAFile:
@@ -124,3 +131,37 @@ def test_outputs_go_beside_a_run_checkpoint_and_never_into_the_source_tree(
     folder = output_dir(committed, "a1_spinal", "exported")
     assert folder.parent == tmp_path / "logs" / "a1_spinal" / "exported" and folder.is_dir()
     assert output_dir(committed, "a1_spinal", "exported") != folder  # a fresh folder each time
+
+
+def test_a_widened_actor_acts_as_before_whatever_its_new_inputs() -> None:
+    from rsl_rl.models import MLPModel
+    from tensordict import TensorDict
+
+    def actor(num_obs: int) -> MLPModel:
+        obs = TensorDict({"policy": torch.zeros(2, num_obs)}, batch_size=[2])
+        distribution = {"class_name": "GaussianDistribution", "init_std": 0.5}
+        return MLPModel(
+            obs,
+            {"actor": ["policy"]},
+            "actor",
+            3,
+            hidden_dims=[16],
+            obs_normalization=True,
+            distribution_cfg=distribution,
+        )
+
+    torch.manual_seed(0)
+    narrow = actor(5)
+    narrow.obs_normalizer.update(torch.randn(64, 5) * 3 + 1)  # a normaliser that has seen data
+    wide = actor(7)
+    wide.load_state_dict(widen_inputs(narrow.state_dict(), 7, "narrow.pt"))
+    x = torch.randn(4, 5)
+    extra = torch.randn(4, 2) * 10
+    narrow.eval(), wide.eval()
+    before = narrow(TensorDict({"policy": x}, batch_size=[4]))
+    after = wide(TensorDict({"policy": torch.cat([x, extra], dim=1)}, batch_size=[4]))
+    assert torch.allclose(before, after, atol=1e-6)
+    with pytest.raises(CheckpointError, match="takes 5 observations, more than the task's 4"):
+        widen_inputs(narrow.state_dict(), 4, "narrow.pt")
+    with pytest.raises(CheckpointError, match="no MLP with an observation normaliser"):
+        widen_inputs({"mlp.0.weight": torch.zeros(2, 2)}, 4, "x.pt")

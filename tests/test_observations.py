@@ -51,3 +51,10 @@ def test_compute_scales_each_term_and_keeps_the_order() -> None:
 def test_the_height_scan_term_is_legged_gyms_clipped_offset() -> None:
     state = make_state(1, base_pos_w=torch.tensor([[0.0, 0.0, 0.8]]), height_map=torch.tensor([[0.0, 0.2, -1.0]]))
     assert torch.allclose(obs.base_height_over_map(state), torch.tensor([[0.3, 0.1, 1.0]]))
+
+
+def test_the_foot_force_ratio_tells_a_riser_from_ground() -> None:
+    forces = torch.tensor([[[0.0, 0.0, 0.0], [5.0, 0.0, 50.0], [-30.0, 40.0, 0.0], [0.0, 30.0, 5.0]]])
+    ratio = obs.foot_force_ratio(make_state(1, foot_forces_w=forces))
+    # in the air 0; standing, |F_xy| / (|F_z| + 10 N) = 5 / 60; against a face, clipped at 3; 30 / 15 = 2
+    assert torch.allclose(ratio, torch.tensor([[0.0, 5.0 / 60.0, 3.0, 2.0]]))

@@ -247,6 +247,7 @@ def test_actor_checkpoint_starts_the_actor_and_holds_it_while_the_critic_warms_u
             "holds no curriculum levels",
         ),
         (["--critic_warmup", "-1"], "--critic_warmup must be 0 or more (got -1)"),
+        (["--widen_obs"], "--widen_obs applies to --actor_checkpoint and --critic_checkpoint"),
         (["--actor_checkpoint", "resources/policies/a1_descending_climb.pt"], "is for task 'a1_descending_climb'"),
         (["--randomize_delay_policy", "legs"], "invalid choice: 'legs'"),
         (["--randomize_delay_groups", "gps"], "invalid choice: 'gps'"),

@@ -56,6 +56,14 @@ def foot_contact(s: RobotState) -> torch.Tensor:
     return s.foot_contact.float()
 
 
+def foot_force_ratio(s: RobotState) -> torch.Tensor:
+    """Per foot |F_xy| / (|F_z| + 10 N), clipped to 3: near 0 in the air, below the friction coefficient on
+    ground it stands on, large against a riser or wall (what the contact bools cannot tell apart)."""
+    forces = s.foot_forces_w
+    horizontal = torch.linalg.vector_norm(forces[..., :2], dim=2)
+    return (horizontal / (forces[..., 2].abs() + 10.0)).clamp(max=3.0)
+
+
 def projected_gravity(s: RobotState) -> torch.Tensor:
     return s.projected_gravity_b
 
