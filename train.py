@@ -33,6 +33,7 @@ from hiercpg.rl.checkpoints import (  # noqa: E402
     critic_state,
     curriculum_state,
     load_safe,
+    widen_actor,
     widen_inputs,
 )
 
@@ -199,12 +200,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
     if args.actor_checkpoint:  # checked before writing
         actor = load_safe(args.actor_checkpoint, map_location=device)
         if args.widen_obs:
-            state = widen_inputs(actor["actor_state_dict"], env.num_obs, args.actor_checkpoint)
-            actor = {
-                **actor,
-                "actor_state_dict": state,
-                "infos": {**(actor.get("infos") or {}), "num_obs": env.num_obs},
-            }
+            actor = widen_actor(actor, env.num_obs, args.actor_checkpoint)
         check_compatible(actor, args.actor_checkpoint, task.name, env.num_obs, env.num_actions)
         check_contract(actor, args.actor_checkpoint, env.policy_contract())
     # A resumed run keeps the name of the run it goes on from, so scripts that look for it by name find it.
@@ -215,6 +211,7 @@ def _train(args: argparse.Namespace, started: float) -> Path | None:
             "resume": str(resume_path) if resume_path else None,
             "actor_checkpoint": args.actor_checkpoint,
             "critic_checkpoint": args.critic_checkpoint,
+            "widen_obs": args.widen_obs,
             "critic_warmup": warmup,
         }
         configs = {"task": task.name, "env": env_cfg, "train": train_cfg, "device": device, "start": start}

@@ -195,6 +195,27 @@ def test_critic_checkpoint_without_a_critic_is_one_line(tmp_path: Path) -> None:
     assert not tmp_path.exists() or not any(tmp_path.iterdir())  # refused before a run folder was made
 
 
+def test_widen_obs_starts_a_task_of_more_observations_from_a_narrower_actor(tmp_path: Path) -> None:
+    # a1_spinal's actor with its last 4 inputs cut off stands for a policy of a task with 4 observations fewer
+    data = torch.load(ROOT_DIR / "resources" / "policies" / "a1_spinal.pt", weights_only=True)
+    narrow = {
+        k: v[..., :60] if k.startswith("obs_normalizer._") or k == "mlp.0.weight" else v
+        for k, v in data["actor_state_dict"].items()
+    }
+    source = tmp_path / "narrow.pt"
+    torch.save({"actor_state_dict": narrow, "infos": {**data["infos"], "num_obs": 60}}, source)
+    common = ("--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--actor_checkpoint", str(source))
+    refused = run_train(*common, "--log_root", str(tmp_path / "refused"))
+    assert refused.returncode == 2 and "sizes 60/8; task 'a1_spinal' needs 64/8" in refused.stderr
+    result = run_train(*common, "--widen_obs", "--critic_warmup", "1", "--log_root", str(tmp_path / "logs"))
+    assert result.returncode == 0, result.stderr[-2000:]
+    (run,) = (tmp_path / "logs" / "a1_spinal").iterdir()
+    held = torch.load(run / "model_0.pt", weights_only=True)["actor_state_dict"]  # after the held update
+    assert torch.equal(held["mlp.0.weight"][:, :60], narrow["mlp.0.weight"])
+    assert not held["mlp.0.weight"][:, 60:].any()
+    assert json.loads((run / "config.json").read_text())["start"]["widen_obs"] is True
+
+
 def test_actor_checkpoint_starts_the_actor_and_holds_it_while_the_critic_warms_up(tmp_path: Path) -> None:
     source = ROOT_DIR / "resources" / "policies" / "a1_spinal.pt"
     result = run_train(

@@ -112,6 +112,13 @@ def widen_inputs(state: dict[str, torch.Tensor], num_obs: int, source: str | Pat
     return widened
 
 
+def widen_actor(data: dict, num_obs: int, source: str | Path) -> dict:
+    """A checkpoint or actor file (load_safe) with its actor widened to num_obs (widen_inputs) and its recorded
+    observation size with it."""
+    infos = {**(data.get("infos") or {}), "num_obs": num_obs}
+    return {**data, "actor_state_dict": widen_inputs(data["actor_state_dict"], num_obs, source), "infos": infos}
+
+
 def check_contract(data: dict, path: str | Path, contract: dict | None) -> None:
     """Refuse a policy trained for other action ranges or another height scan than the env's (same sizes,
     other meaning). Files from before contracts were recorded carry none and are taken as they are."""
