@@ -198,12 +198,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
     rows = []
     with one_line_errors():
-        device = args.device
         steps = [d // 10 for d in args.delays_ms]
         for terrain in args.terrains:
             for name, source in sources.items():
                 torch.manual_seed(args.seed)  # every policy and terrain from the same draws, whatever ran before
-                terrain_rows, period = run_terrain(terrain, source, args.vx, steps, args.trials, device, conditions)
+                terrain_rows, period = run_terrain(
+                    terrain, source, args.vx, steps, args.trials, args.device, conditions
+                )
                 terrain_rows = [{**row, "source": name} for row in terrain_rows]
                 rows += terrain_rows
                 for row in terrain_rows:

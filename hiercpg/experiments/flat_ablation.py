@@ -120,11 +120,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = parse_experiment_args(parser, argv, "flat_ablation")
 
     with one_line_errors():
-        device = args.device
         foot_vx = min(args.vx, key=lambda v: abs(v - 1.0))
         rows, velocities, foot = [], {}, []
         for vx in args.vx:
-            row, velocities[vx], trace = run_speed(vx, args.num_envs, args.policy, device, vx == foot_vx)
+            row, velocities[vx], trace = run_speed(vx, args.num_envs, args.policy, args.device, vx == foot_vx)
             foot = trace or foot
             rows.append(row)
             print_row(

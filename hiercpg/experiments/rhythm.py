@@ -103,11 +103,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
 
     rows, trace_rows = [], []
     with one_line_errors():
-        device = args.device
         for terrain in args.terrains:
             for name, source in sources.items():
                 torch.manual_seed(args.seed)  # every policy and terrain from the same draws, whatever ran before
-                summary, trace = run_terrain(terrain, source, args.vx, args.trials, device)
+                summary, trace = run_terrain(terrain, source, args.vx, args.trials, args.device)
                 row = {"source": name, "task": source.task.name, **summary}
                 rows.append(row)
                 trace_rows += [{"source": name, "terrain": terrain, **r} for r in trace]

@@ -188,14 +188,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = parse_experiment_args(parser, argv, "rough_course", check=lambda a: load_course(a.course))
 
     with one_line_errors():
-        device = args.device
         columns, spans = load_course(args.course)
         cfg = course_env_cfg(columns, args.policy.env_cfg)
         traced_vx = min(args.vx, key=lambda v: abs(v - 0.9))
         rows, records, trace = [], [], []
         for vx in args.vx:
             legs = ("FR", "RL") if vx == traced_vx else ()
-            row, speed_records, rows_trace = run_speed(cfg, args.policy, vx, args.trials, device, spans, legs)
+            row, speed_records, rows_trace = run_speed(cfg, args.policy, vx, args.trials, args.device, spans, legs)
             trace = rows_trace or trace
             rows.append(row)
             records += speed_records
