@@ -98,8 +98,8 @@ def widen_inputs(state: dict[str, torch.Tensor], num_obs: int, source: str | Pat
     """An actor or critic state of fewer observations made to take num_obs: the new inputs are the last ones, their
     first-layer weights start at zero and their normaliser at mean 0, std 1, so the network computes what it did.
     For a task that appends observation terms to the one a policy was trained on (train.py --widen_obs)."""
-    keys = ("mlp.0.weight", "obs_normalizer._mean", "obs_normalizer._var", "obs_normalizer._std")
-    if any(key not in state for key in keys):
+    normaliser_fills = {"obs_normalizer._mean": 0.0, "obs_normalizer._var": 1.0, "obs_normalizer._std": 1.0}
+    if any(key not in state for key in ("mlp.0.weight", *normaliser_fills)):
         raise CheckpointError(f"'{source}' has no MLP with an observation normaliser to widen")
     weight = state["mlp.0.weight"]
     extra = num_obs - weight.shape[1]
@@ -107,7 +107,7 @@ def widen_inputs(state: dict[str, torch.Tensor], num_obs: int, source: str | Pat
         raise CheckpointError(f"'{source}' takes {weight.shape[1]} observations, more than the task's {num_obs}")
     widened = dict(state)
     widened["mlp.0.weight"] = torch.cat([weight, weight.new_zeros(weight.shape[0], extra)], dim=1)
-    for key, fill in (("obs_normalizer._mean", 0.0), ("obs_normalizer._var", 1.0), ("obs_normalizer._std", 1.0)):
+    for key, fill in normaliser_fills.items():
         widened[key] = torch.cat([state[key], state[key].new_full((*state[key].shape[:-1], extra), fill)], dim=-1)
     return widened
 
