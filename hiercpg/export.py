@@ -13,7 +13,7 @@ logs/<task>/exported/<date>_<time>/):
 --actor_out FILE also writes the small actor-only file that play, eval and phase 2 take; --critic_out FILE
 the critic of a training checkpoint (and its curriculum's levels, on curriculum tasks), so that a later run
 can go on from both files (train.py --actor_checkpoint ... --critic_checkpoint ... --curriculum_checkpoint
-<critic file>) once the run folder is gone.
+<critic file>) once the run folder is gone. Both flags may name one file: a policy file a run can go on from.
 """
 
 from __future__ import annotations
@@ -40,7 +40,11 @@ def main(argv: list[str] | None = None) -> Path:
     parser.add_argument("--spinal_checkpoint", help="a1_descending: the spinal actor it was trained with")
     parser.add_argument("--out_dir", type=Path)
     parser.add_argument("--actor_out", type=Path, help="also write the actor-only .pt file here")
-    parser.add_argument("--critic_out", type=Path, help="also write the training checkpoint's critic here")
+    parser.add_argument(
+        "--critic_out",
+        type=Path,
+        help="also write the training checkpoint's critic (and curriculum levels) here; may be the --actor_out file",
+    )
     args = parser.parse_args(argv)
     with one_line_errors():
         path = Path(args.checkpoint)
@@ -92,6 +96,8 @@ def export(
         env_state = load_tensors(checkpoint, "cpu").get("env_state")
         if env_state:  # the curriculum's levels, for train.py --curriculum_checkpoint
             saved["env_state"] = env_state
+        if actor_out is not None and critic_out.resolve() == actor_out.resolve():
+            saved = {**saved, **load_tensors(actor_out, "cpu")}  # one file: the actor's infos, its critic, levels
         save_atomic(saved, critic_out)
     print(f"export: {checkpoint} -> {out_dir} (controller.pt, controller.onnx, weights.pt, metadata.json)")
     return out_dir

@@ -184,6 +184,14 @@ def test_curriculum_checkpoint_starts_the_terrain_levels_where_the_exported_run_
     assert f"curriculum levels from {critic_file} (mean row 7.00)" in result.stdout
     (model,) = (tmp_path / "next" / "a1_descending_climb").glob("*/model_0.pt")
     assert torch.load(model, weights_only=True)["env_state"]["terrain_levels"].min() >= 6
+    # --actor_out and --critic_out of one path: one policy file holds the actor, the critic and the levels.
+    from hiercpg.rl.checkpoints import critic_state, curriculum_state, load_safe
+
+    policy_file = tmp_path / "policy.pt"
+    export("a1_descending_climb", source, tmp_path / "exported", actor_out=policy_file, critic_out=policy_file)
+    assert load_safe(policy_file)["infos"]["task"] == "a1_descending_climb"
+    assert torch.equal(critic_state(policy_file)["mlp.0.weight"], data["critic_state_dict"]["mlp.0.weight"])
+    assert curriculum_state(policy_file)["terrain_levels"].min() == 7
     flat = run_train("--curriculum_checkpoint", str(critic_file), "--device", "cpu", "--log_root", str(tmp_path))
     assert flat.returncode == 2 and "task 'a1_spinal' has no terrain curriculum" in flat.stderr
 
