@@ -10,7 +10,8 @@ import pytest
 import torch
 
 from hiercpg import A1_XML
-from hiercpg.terrain import TERRAIN_TYPES, CourseCfg, CurriculumTerrainCfg, make_course
+from hiercpg.terrain import TERRAIN_TYPES, CourseCfg, CurriculumTerrainCfg, make_course, reference
+from hiercpg.terrain.curriculum import PARKED_Z
 
 CFG = CourseCfg()
 
@@ -202,3 +203,46 @@ def test_pinning_every_env_to_one_tile() -> None:
         terrain.pin("pits", 1)
     with pytest.raises(ValueError, match=r"level must be in 0\.\.9"):
         terrain.pin("gaps", 10)
+
+
+@pytest.mark.parametrize("seam_overlap, trapped", [(CurriculumTerrainCfg.seam_overlap, False), (0.0, True)])
+def test_a_foot_pressed_into_the_centre_line_is_pushed_back_onto_the_top(seam_overlap: float, trapped: bool) -> None:
+    """A foot sphere whose centre went 5 mm below the top on the walkway's centre line (where a column's two boxes
+    meet): with the overlapped boxes the top holds it up again; with two flush boxes (the control) the side faces
+    push it from both sides, friction holds it and it stays sunk. C MuJoCo; MuJoCo Warp's collider does the same."""
+    flat = ((0.0, 0.0, 0.0), (0.31, 0.0, 0.0), (0.62, 0.0, 0.0))
+    cfg = CurriculumTerrainCfg(fixed_course=flat, seam_overlap=seam_overlap)
+    terrain = cfg.make(1, "cpu")
+    spec = mujoco.MjSpec()
+    spec.option.timestep = 0.001
+    terrain.add_to_spec(spec)
+    c = cfg
+    positions = reference.box_positions(
+        terrain.columns, torch.tensor([[0.45, 0.0, 0.3]]), c.window_columns, c.courses.column_length,
+        c.window_behind, c.half_width, c.box_half_height, PARKED_Z, c.seam_overlap,
+    )[0]  # fmt: skip
+    for k, position in enumerate(positions.tolist()):  # before compiling: C MuJoCo bounds the static geoms then
+        spec.geom(f"terrain_box_{k}").pos = position
+    foot = spec.worldbody.add_body(pos=[0.45, 0.001, -0.005])
+    foot.add_freejoint()
+    foot.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.02, 0, 0], mass=5.0, contype=0, conaffinity=1)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    for _ in range(500):
+        mujoco.mj_step(model, data)
+    assert data.ncon > 0
+    assert float(terrain.heights(torch.tensor([[0.45, 0.001]]))[0]) == 0.0
+    if trapped:
+        assert -0.05 < data.qpos[2] < -0.002
+    else:
+        assert data.qpos[2] > 0.017  # resting on the top (radius 0.02, soft contact)
+
+
+def test_the_higher_side_covers_the_seam_overlap() -> None:
+    """Where a column's two sides differ (uneven ground), the band of the overlap reports the higher top, as
+    the boxes that collide there do; outside it each side its own."""
+    cfg = CurriculumTerrainCfg(fixed_course=((0.0, 0.10, -0.05), (0.31, -0.02, 0.07)))
+    terrain = cfg.make(1, "cpu")
+    inside, outside = 0.9 * cfg.seam_overlap, 1.1 * cfg.seam_overlap
+    points = torch.tensor([[[0.1, outside], [0.1, inside], [0.1, -inside], [0.1, -outside], [0.4, inside]]])
+    assert torch.allclose(terrain.heights(points)[0], torch.tensor([0.10, 0.10, 0.10, -0.05, 0.07]))

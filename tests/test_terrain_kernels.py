@@ -27,7 +27,9 @@ def random_terrain(cfg: CurriculumTerrainCfg, seed: int):
 
 def reference_heights(terrain, points: torch.Tensor) -> torch.Tensor:
     c = terrain.cfg
-    return reference.course_heights(terrain.columns, points, c.courses.column_length, c.half_width, c.pit_depth)
+    return reference.course_heights(
+        terrain.columns, points, c.courses.column_length, c.half_width, c.pit_depth, c.seam_overlap
+    )
 
 
 NARROW_TREADS = tuple(
@@ -99,6 +101,7 @@ def test_box_kernel_equals_the_reference_and_touches_only_the_pool() -> None:
         cfg.half_width,
         cfg.box_half_height,
         PARKED_Z,
+        cfg.seam_overlap,
     )
     assert torch.equal(geom_xpos[:, box_ids], expected)
     assert (expected[..., 2] == PARKED_Z).any()  # the test reached past a course's end
@@ -167,7 +170,7 @@ def test_kernels_on_cuda_match_the_reference_eagerly_and_inside_a_captured_graph
             c = terrain.cfg
             expected = reference.box_positions(
                 terrain.columns, base, c.window_columns, c.courses.column_length, c.window_behind, c.half_width,
-                c.box_half_height, PARKED_Z,
+                c.box_half_height, PARKED_Z, c.seam_overlap,
             )  # fmt: skip
             assert torch.equal(geom_xpos[:, : 2 * c.window_columns], expected)
         assert graph.captured

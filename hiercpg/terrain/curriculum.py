@@ -45,7 +45,12 @@ class CurriculumTerrainCfg:
     columns 0-5, and 7 steps bit for bit as 12 did (tests/test_descending.py)."""
     window_behind: float = 1.0
     half_width: float = 2.0
-    """Lateral half-width of the walkway [m]; each column is two boxes of this width."""
+    """Lateral half-width of the walkway [m]; each column is two boxes, one per side of the centre line."""
+    seam_overlap: float = 0.05
+    """How far each side's box reaches past the centre line under the other's [m]. Two boxes flush side by side
+    trap a foot on their shared face: once it sinks below the top, the side faces are the nearest and push it
+    from both sides, so nothing holds it up (feet and calves stuck 2-6 cm deep on the centre line); overlapped,
+    the top is the nearest face. Where the two tops differ (uneven ground) the higher one covers the overlap."""
     box_half_height: float = 1.0
     pit_depth: float = 1.0
     """Height reported below the previous column's top where there is no box (gaps, off the walkway)."""
@@ -96,8 +101,15 @@ class CurriculumTerrain:
         """Each env's course: its row in the flattened bank, (type, level, variant) in one index."""
         self._refresh_courses()
         c = cfg
-        self._height_geometry = [c.courses.column_length, c.half_width, c.pit_depth]
-        self._box_geometry = [c.courses.column_length, c.window_behind, c.half_width, c.box_half_height, PARKED_Z]
+        self._height_geometry = [c.courses.column_length, c.half_width, c.pit_depth, c.seam_overlap]
+        self._box_geometry = [
+            c.courses.column_length,
+            c.window_behind,
+            c.half_width,
+            c.box_half_height,
+            PARKED_Z,
+            c.seam_overlap,
+        ]
         self.env_origins_w = torch.zeros(num_envs, 3, device=device)
         self.env_origins_w[:, 0] = 0.5
         self._box_ids: torch.Tensor | None = None
@@ -115,7 +127,7 @@ class CurriculumTerrain:
     def add_to_spec(self, spec: mujoco.MjSpec) -> None:
         """The box pool: 2 x window_columns static boxes (terrain: contype 1, conaffinity 0, group 0)."""
         c = self.cfg
-        size = [c.courses.column_length / 2, c.half_width / 2, c.box_half_height]
+        size = [c.courses.column_length / 2, (c.half_width + c.seam_overlap) / 2, c.box_half_height]
         for k in range(2 * c.window_columns):
             spec.worldbody.add_geom(
                 name=f"terrain_box_{k}",

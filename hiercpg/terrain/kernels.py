@@ -25,15 +25,25 @@ _BIG = 1.0e30
 
 @wp.func
 def _top_inside(
-    bank: wp.array3d(dtype=float), course: int, column: int, x: float, y: float, length: float, half_width: float
+    bank: wp.array3d(dtype=float),
+    course: int,
+    column: int,
+    x: float,
+    y: float,
+    length: float,
+    half_width: float,
+    overlap: float,
 ) -> float:
-    """The column's top under (x, y) (its y >= 0 or y < 0 half), or -_BIG where the point is not on it."""
+    """The column's top under (x, y), or -_BIG where the point is not on it: its y >= 0 half's box reaches
+    `overlap` past the centre line under the y < 0 half's and the other way round; where both are, the higher."""
     start = bank[course, column, 0]
+    top = float(-_BIG)
     if x >= start and x < start + length and wp.abs(y) < half_width:
-        if y >= 0.0:
-            return bank[course, column, 1]
-        return bank[course, column, 2]
-    return -_BIG
+        if y >= -overlap:
+            top = bank[course, column, 1]
+        if y < overlap:
+            top = wp.max(top, bank[course, column, 2])
+    return top
 
 
 @wp.func
@@ -53,15 +63,22 @@ def _column_at(bank: wp.array3d(dtype=float), course: int, x: float) -> int:
 
 @wp.func
 def _height_at(
-    bank: wp.array3d(dtype=float), course: int, x: float, y: float, length: float, half_width: float, pit_depth: float
+    bank: wp.array3d(dtype=float),
+    course: int,
+    x: float,
+    y: float,
+    length: float,
+    half_width: float,
+    pit_depth: float,
+    overlap: float,
 ) -> float:
     """The ground under (x, y) on one course (hiercpg.terrain.reference.course_heights)."""
     column = wp.max(_column_at(bank, course, x), 0)
     previous = wp.max(column - 1, 0)
     # A stair tread other than one column long overlaps its neighbour: the higher box is the ground.
     top = wp.max(
-        _top_inside(bank, course, column, x, y, length, half_width),
-        _top_inside(bank, course, previous, x, y, length, half_width),
+        _top_inside(bank, course, column, x, y, length, half_width, overlap),
+        _top_inside(bank, course, previous, x, y, length, half_width, overlap),
     )
     if top <= -_BIG:
         top = wp.max(bank[course, column, 1], bank[course, column, 2]) - pit_depth
@@ -76,11 +93,12 @@ def _course_heights_kernel(
     length: float,
     half_width: float,
     pit_depth: float,
+    overlap: float,
     heights: wp.array2d(dtype=float),
 ):
     env, p = wp.tid()
     heights[env, p] = _height_at(
-        bank, course_ids[env], points[env, p, 0], points[env, p, 1], length, half_width, pit_depth
+        bank, course_ids[env], points[env, p, 0], points[env, p, 1], length, half_width, pit_depth, overlap
     )
 
 
@@ -93,6 +111,7 @@ def _scan_kernel(
     length: float,
     half_width: float,
     pit_depth: float,
+    overlap: float,
     heights: wp.array2d(dtype=float),
 ):
     env, p = wp.tid()
@@ -102,7 +121,7 @@ def _scan_kernel(
     px, py = points_b[p, 0], points_b[p, 1]
     wx = qpos[env, 0] + (c * px - s * py)
     wy = qpos[env, 1] + (s * px + c * py)
-    heights[env, p] = _height_at(bank, course_ids[env], wx, wy, length, half_width, pit_depth)
+    heights[env, p] = _height_at(bank, course_ids[env], wx, wy, length, half_width, pit_depth, overlap)
 
 
 @wp.kernel
@@ -116,6 +135,7 @@ def _place_boxes_kernel(
     half_width: float,
     box_half_height: float,
     parked_z: float,
+    overlap: float,
     geom_xpos: wp.array3d(dtype=float),
 ):
     env, slot = wp.tid()
@@ -131,7 +151,7 @@ def _place_boxes_kernel(
     for side in range(2):
         geom = box_ids[slot + side * window]
         geom_xpos[env, geom, 0] = cx
-        geom_xpos[env, geom, 1] = 0.5 * half_width * (1.0 - 2.0 * float(side))
+        geom_xpos[env, geom, 1] = 0.5 * (half_width - overlap) * (1.0 - 2.0 * float(side))
         z = parked_z
         if valid:
             z = bank[course, column, 1 + side] - box_half_height
@@ -145,7 +165,7 @@ def course_heights(
     """Terrain heights (N, P) under world-frame points (N, P, 2) of each env's course.
 
     bank: (K, C, 3) float32 courses (x start, left top, right top; padded with +inf), course_ids: (N,) int32,
-    geometry: [column_length, half_width, pit_depth].
+    geometry: [column_length, half_width, pit_depth, seam_overlap].
     """
     heights = torch.empty(points_xy.shape[:2], dtype=torch.float32, device=points_xy.device)
     if heights.numel():
@@ -187,7 +207,7 @@ def place_boxes(
 ) -> None:
     """Write each env's box pool into geom_xpos (N, ngeom, 3): box_ids (2W,) int32, left halves first.
 
-    geometry: [column_length, window_behind, half_width, box_half_height, parked_z].
+    geometry: [column_length, window_behind, half_width, box_half_height, parked_z, seam_overlap].
     """
     inputs = [bank, course_ids, base_pos_w.float().contiguous(), box_ids, *geometry, geom_xpos]
     launch(_place_boxes_kernel, (base_pos_w.shape[0], box_ids.shape[0] // 2), inputs, base_pos_w.device)

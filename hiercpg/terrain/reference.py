@@ -14,11 +14,17 @@ def column_index(columns: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
 
 
 def course_heights(
-    columns: torch.Tensor, points_xy: torch.Tensor, length: float, half_width: float, pit_depth: float
+    columns: torch.Tensor,
+    points_xy: torch.Tensor,
+    length: float,
+    half_width: float,
+    pit_depth: float,
+    seam_overlap: float,
 ) -> torch.Tensor:
     """Heights (N, P) under points (N, P, 2) of courses (N, C, 3): the top of the column a point falls in,
     or of the column before it where that one overlaps it and is higher (stair treads other than one
-    column); a pit `pit_depth` below the column where no box is (gaps, off the walkway)."""
+    column); a pit `pit_depth` below the column where no box is (gaps, off the walkway). A column's y >= 0
+    box reaches `seam_overlap` past the centre line and so does its y < 0 box: there the higher top."""
     x, y = points_xy[..., 0], points_xy[..., 1]
     index = column_index(columns, x).clamp(min=0)
     on_walkway = y.abs() < half_width
@@ -28,7 +34,9 @@ def course_heights(
 
     def top_where_inside(c: torch.Tensor) -> torch.Tensor:
         inside = (x >= c[..., 0]) & (x < c[..., 0] + length) & on_walkway
-        return torch.where(inside, torch.where(y >= 0.0, c[..., 1], c[..., 2]), -torch.inf)
+        left = torch.where(y >= -seam_overlap, c[..., 1], -torch.inf)
+        right = torch.where(y < seam_overlap, c[..., 2], -torch.inf)
+        return torch.where(inside, torch.maximum(left, right), -torch.inf)
 
     heights = torch.maximum(top_where_inside(column), top_where_inside(previous))
     pit = torch.maximum(column[..., 1], column[..., 2]) - pit_depth
@@ -44,6 +52,7 @@ def box_positions(
     half_width: float,
     box_half_height: float,
     parked_z: float,
+    seam_overlap: float,
 ) -> torch.Tensor:
     """Centres (N, 2W, 3) of each env's box pool (left halves, then right halves) on the W columns of its
     course from `window_behind` metres behind the robot; boxes past the course's end are parked."""
@@ -52,8 +61,9 @@ def box_positions(
     column = torch.gather(columns, 1, index.unsqueeze(-1).expand(-1, -1, 3))  # (N, W, 3)
     valid = torch.isfinite(column[..., 0])
     cx = torch.where(valid, column[..., 0] + length / 2, 0.0)
-    left = torch.stack([cx, torch.full_like(cx, half_width / 2), column[..., 1] - box_half_height], dim=-1)
-    right = torch.stack([cx, torch.full_like(cx, -half_width / 2), column[..., 2] - box_half_height], dim=-1)
+    centre_y = (half_width - seam_overlap) / 2  # each box reaches seam_overlap past the centre line
+    left = torch.stack([cx, torch.full_like(cx, centre_y), column[..., 1] - box_half_height], dim=-1)
+    right = torch.stack([cx, torch.full_like(cx, -centre_y), column[..., 2] - box_half_height], dim=-1)
     boxes = torch.cat([left, right], dim=1)
     boxes[..., 2] = torch.where(torch.cat([valid, valid], dim=1), boxes[..., 2], parked_z)
     return boxes
