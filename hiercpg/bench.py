@@ -86,6 +86,9 @@ def bench_raw(env, steps: int, on_terrain: bool = False) -> dict:
         env.terrain.place_boxes(env.sim.qpos[:, 0:3])
         sim.qpos[:] = env.sim.qpos
         sim.geom_xpos[:] = env.sim.geom_xpos
+        fields = env.terrain.per_world_model_fields
+        for name, view in sim.per_world_model_fields(fields).items():
+            view[:] = env.sim.per_world_model_fields(fields)[name]
     else:
         sim.qpos[:, 2] = cfg.init_state.base_height
         sim.qpos[:, 7:] = env.default_joint_pos

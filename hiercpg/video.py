@@ -103,11 +103,16 @@ class TiledRenderer:
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.camera.distance, self.camera.azimuth, self.camera.elevation = 1.6, 140.0, -20.0
 
-    def render(self, datas: list[mujoco.MjData], labels: list[str] | None = None) -> np.ndarray:
-        """One frame: each MjData in its tile, with its label (if given) in the tile's top-left corner."""
+    def render(
+        self, datas: list[mujoco.MjData], labels: list[str] | None = None, geom_sizes: np.ndarray | None = None
+    ) -> np.ndarray:
+        """One frame: each MjData in its tile, with its label (if given) in the tile's top-left corner and its
+        own geom sizes (count, ngeom, 3; if given)."""
         self.context.make_current()
         grid = np.zeros((self.height, self.width, 3), dtype=np.uint8)
         for k, data in enumerate(datas):
+            if geom_sizes is not None:
+                self.model.geom_size[:] = geom_sizes[k]
             self.camera.lookat[:] = data.xpos[self.trunk]
             mujoco.mjv_updateScene(
                 self.model, data, self.option, self.perturb, self.camera, mujoco.mjtCatBit.mjCAT_ALL, self.scene
@@ -179,6 +184,8 @@ class EnvRecorder:
         self.clip: Mp4Writer | None = None
         self.clip_start = 0
         self.written: list[Path] = []
+        self.geom_sizes: np.ndarray | None = None
+        """Each recorded world's geom sizes (its terrain boxes' lengths), where they differ per world."""
         self.resets = [0] * len(self.robots)
         """Episodes of each recorded robot that ended (falls and time-outs) since its clip began."""
 
@@ -199,7 +206,7 @@ class EnvRecorder:
         self.resets = [count + int(e) for count, e in zip(self.resets, ended, strict=True)]
         if (step - self.clip_start) % self.stride == 0:
             self.copy_state(env)
-            self.clip.write(self.renderer.render(self.datas, self.labels(env)))
+            self.clip.write(self.renderer.render(self.datas, self.labels(env), self.geom_sizes))
         if step - self.clip_start + 1 >= self.length_steps:
             self.finish_clip()
 
@@ -211,6 +218,10 @@ class EnvRecorder:
             data.qpos[:] = qpos[k]
             mujoco.mj_kinematics(self.model, data)
             data.geom_xpos[self.terrain_geoms] = boxes[k]
+        sizes = env.sim.per_world_model_fields(env.terrain.per_world_model_fields).get("geom_size")
+        if sizes is not None:  # the boxes' lengths differ per world; the viewer shows robot 0's
+            self.geom_sizes = sizes[self.robots].cpu().numpy()
+            self.model.geom_size[:] = self.geom_sizes[0]
 
     def labels(self, env) -> list[str]:
         """Per tile: commanded and actual forward speed, terrain (type and level) where there is a curriculum,

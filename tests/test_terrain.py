@@ -71,7 +71,8 @@ def assert_heights_match_ray_casts(terrain, num_envs: int, base_x: list[float], 
     mujoco.mj_kinematics(model, data)  # box orientations; positions come from place_boxes below
     ids = [model.geom(f"terrain_box_{k}").id for k in range(2 * terrain.cfg.window_columns)]
     geom_xpos = torch.zeros(num_envs, model.ngeom, 3)
-    terrain.bind(model, geom_xpos)
+    geom_size = torch.from_numpy(model.geom_size).float().expand(num_envs, -1, -1).clone()
+    terrain.bind(model, geom_xpos, {"geom_size": geom_size})
     rng = np.random.default_rng(seed)
     c = terrain.cfg
     ahead = (c.window_columns - 1) * c.courses.column_length - c.window_behind
@@ -80,6 +81,7 @@ def assert_heights_match_ray_casts(terrain, num_envs: int, base_x: list[float], 
         base = torch.tensor([[base_x[env], 0.0, 1.0]]).expand(num_envs, 3).contiguous()
         terrain.place_boxes(base)
         data.geom_xpos[ids] = geom_xpos[env, ids].numpy()
+        model.geom_size[ids] = geom_size[env, ids].numpy()
         points = torch.tensor(
             np.column_stack([base_x[env] + rng.uniform(-c.window_behind, ahead, 60), rng.uniform(-1.0, 1.0, 60)]),
             dtype=torch.float32,
@@ -205,25 +207,23 @@ def test_pinning_every_env_to_one_tile() -> None:
         terrain.pin("gaps", 10)
 
 
-@pytest.mark.parametrize("seam_overlap, trapped", [(CurriculumTerrainCfg.seam_overlap, False), (0.0, True)])
-def test_a_foot_pressed_into_the_centre_line_is_pushed_back_onto_the_top(seam_overlap: float, trapped: bool) -> None:
-    """A foot sphere whose centre went 5 mm below the top on the walkway's centre line (where a column's two boxes
-    meet): with the overlapped boxes the top holds it up again; with two flush boxes (the control) the side faces
-    push it from both sides, friction holds it and it stays sunk. C MuJoCo; MuJoCo Warp's collider does the same."""
-    flat = ((0.0, 0.0, 0.0), (0.31, 0.0, 0.0), (0.62, 0.0, 0.0))
-    cfg = CurriculumTerrainCfg(fixed_course=flat, seam_overlap=seam_overlap)
+def settle_foot(columns: tuple, seam_overlap: float, foot_xyz: tuple[float, float, float]) -> tuple[float, float]:
+    """A foot sphere (radius 2 cm, 5 kg) dropped from foot_xyz onto the boxes of a course, 0.5 s of C MuJoCo
+    (MuJoCo Warp's collider does the same): its height then, and the terrain height under it."""
+    cfg = CurriculumTerrainCfg(fixed_course=columns, seam_overlap=seam_overlap)
     terrain = cfg.make(1, "cpu")
     spec = mujoco.MjSpec()
     spec.option.timestep = 0.001
     terrain.add_to_spec(spec)
     c = cfg
-    positions = reference.box_positions(
-        terrain.columns, torch.tensor([[0.45, 0.0, 0.3]]), c.window_columns, c.courses.column_length,
+    centres, sizes = reference.box_positions(
+        terrain.columns, torch.tensor([[foot_xyz[0], 0.0, 0.3]]), c.window_columns, c.courses.column_length,
         c.window_behind, c.half_width, c.box_half_height, PARKED_Z, c.seam_overlap,
-    )[0]  # fmt: skip
-    for k, position in enumerate(positions.tolist()):  # before compiling: C MuJoCo bounds the static geoms then
-        spec.geom(f"terrain_box_{k}").pos = position
-    foot = spec.worldbody.add_body(pos=[0.45, 0.001, -0.005])
+    )  # fmt: skip
+    for k, (centre, size) in enumerate(zip(centres[0].tolist(), sizes[0].tolist(), strict=True)):
+        spec.geom(f"terrain_box_{k}").pos = centre  # before compiling: C MuJoCo bounds the static geoms then
+        spec.geom(f"terrain_box_{k}").size = size
+    foot = spec.worldbody.add_body(pos=list(foot_xyz))
     foot.add_freejoint()
     foot.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.02, 0, 0], mass=5.0, contype=0, conaffinity=1)
     model = spec.compile()
@@ -231,11 +231,43 @@ def test_a_foot_pressed_into_the_centre_line_is_pushed_back_onto_the_top(seam_ov
     for _ in range(500):
         mujoco.mj_step(model, data)
     assert data.ncon > 0
-    assert float(terrain.heights(torch.tensor([[0.45, 0.001]]))[0]) == 0.0
+    return float(data.qpos[2]), float(terrain.heights(torch.from_numpy(data.qpos[None, :2]).float())[0])
+
+
+FLAT = ((0.0, 0.0, 0.0), (0.31, 0.0, 0.0), (0.62, 0.0, 0.0))
+SEAMS = {
+    "the centre line": (FLAT, (0.45, 0.001, -0.005)),
+    "two columns of one height": (FLAT, (0.311, 1.0, -0.005)),
+}
+
+
+@pytest.mark.parametrize("seam", SEAMS)
+@pytest.mark.parametrize("seam_overlap, trapped", [(CurriculumTerrainCfg.seam_overlap, False), (0.0, True)])
+def test_a_foot_pressed_into_a_seam_is_pushed_back_onto_the_top(seam: str, seam_overlap: float, trapped: bool) -> None:
+    """A foot sphere whose centre went 5 mm below the top on a seam (where two boxes meet): with the boxes
+    reaching under each other the top holds it up again; with flush boxes (the control) the two side faces push
+    it from both sides, friction holds it and it stays sunk."""
+    columns, foot = SEAMS[seam]
+    z, ground = settle_foot(columns, seam_overlap, foot)
+    assert ground == 0.0
     if trapped:
-        assert -0.05 < data.qpos[2] < -0.002
+        assert -0.05 < z < -0.002
     else:
-        assert data.qpos[2] > 0.017  # resting on the top (radius 0.02, soft contact)
+        assert z > 0.017  # resting on the top (radius 0.02, soft contact)
+
+
+def test_boxes_reach_only_under_touching_neighbours_at_least_as_high() -> None:
+    """Back and forward reach per column (left side): flush same height, a step up (the lower reaches under the
+    higher, not the other way), a gap (no reach), a peak (none; its lower neighbours reach under it), overlapping
+    boxes (no further than the next box's start), the last column (none)."""
+    d = CurriculumTerrainCfg.seam_overlap
+    columns = torch.tensor(
+        [[[0.0, 0.0, 0.0], [0.31, 0.0, 0.0], [0.62, 0.1, 0.0], [0.93, 0.1, 0.0], [1.5, 0.1, 0.0],
+          [1.81, 0.2, 0.0], [2.12, 0.1, 0.0], [2.14, 0.1, 0.0]]]
+    )  # fmt: skip
+    reach = reference.box_reach(columns, 0.31, d)[0, :, 0]  # (C, back/forward) of the left side
+    expected = [[0, d], [d, d], [0, d], [d, 0], [0, d], [0, 0], [d, 0.02], [0.02, 0]]
+    assert torch.allclose(reach, torch.tensor(expected), atol=1e-6)
 
 
 def test_the_higher_side_covers_the_seam_overlap() -> None:

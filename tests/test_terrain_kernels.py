@@ -25,6 +25,16 @@ def random_terrain(cfg: CurriculumTerrainCfg, seed: int):
     return terrain
 
 
+def attach_pool(terrain, ngeom: int, box_ids: torch.Tensor, fill: float = 0.0) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-world geom_xpos and geom_size arrays (N, ngeom, 3) for place_boxes to write the pool box_ids into."""
+    device = terrain.device
+    geom_xpos = torch.full((NUM_ENVS, ngeom, 3), fill, device=device)
+    geom_size = torch.full((NUM_ENVS, ngeom, 3), fill, device=device)
+    terrain._box_ids = box_ids.to(device=device, dtype=torch.int32)
+    terrain._geom_xpos, terrain._geom_size = geom_xpos, geom_size
+    return geom_xpos, geom_size
+
+
 def reference_heights(terrain, points: torch.Tensor) -> torch.Tensor:
     c = terrain.cfg
     return reference.course_heights(
@@ -87,12 +97,11 @@ def test_box_kernel_equals_the_reference_and_touches_only_the_pool() -> None:
     cfg = CurriculumTerrainCfg()
     terrain = random_terrain(cfg, seed=2)
     ngeom, box_ids = 40, torch.arange(5, 5 + 2 * cfg.window_columns)
-    geom_xpos = torch.full((NUM_ENVS, ngeom, 3), 7.0)
-    terrain._box_ids, terrain._geom_xpos = box_ids.to(torch.int32), geom_xpos
+    geom_xpos, geom_size = attach_pool(terrain, ngeom, box_ids, fill=7.0)
     base = torch.rand(NUM_ENVS, 3) * torch.tensor([48.0, 1.0, 1.0]) - torch.tensor([1.0, 0.5, 0.0])
     base[0, 0] = cfg.courses.course_length + 1.0  # one robot past its course's end
     terrain.place_boxes(base)
-    expected = reference.box_positions(
+    expected, sizes = reference.box_positions(
         terrain.columns,
         base,
         cfg.window_columns,
@@ -104,10 +113,12 @@ def test_box_kernel_equals_the_reference_and_touches_only_the_pool() -> None:
         cfg.seam_overlap,
     )
     assert torch.equal(geom_xpos[:, box_ids], expected)
+    assert torch.equal(geom_size[:, box_ids], sizes)
     assert (expected[..., 2] == PARKED_Z).any()  # the test reached past a course's end
+    assert (sizes[..., 0] > cfg.courses.column_length / 2).any()  # and boxes that reach under a neighbour
     others = torch.ones(ngeom, dtype=torch.bool)
     others[box_ids] = False
-    assert torch.all(geom_xpos[:, others] == 7.0)
+    assert torch.all(geom_xpos[:, others] == 7.0) and torch.all(geom_size[:, others] == 7.0)
 
 
 def test_a_reset_changes_only_the_reset_envs_courses() -> None:
@@ -126,8 +137,7 @@ def test_kernels_compile_without_graph_breaks() -> None:
     """As custom ops the kernels sit inside a torch.compile'd block (fullgraph: a break would raise)."""
     cfg = CurriculumTerrainCfg()
     terrain = random_terrain(cfg, seed=4)
-    geom_xpos = torch.zeros(NUM_ENVS, 30, 3)
-    terrain._box_ids, terrain._geom_xpos = torch.arange(2 * cfg.window_columns, dtype=torch.int32), geom_xpos
+    geom_xpos, _ = attach_pool(terrain, 30, torch.arange(2 * cfg.window_columns))
     points = torch.rand(NUM_ENVS, 50, 2) * 10.0
 
     def block(points: torch.Tensor) -> torch.Tensor:
@@ -149,9 +159,7 @@ def test_kernels_on_cuda_match_the_reference_eagerly_and_inside_a_captured_graph
     terrain = cfg.make(NUM_ENVS, "cuda")
     terrain.levels[:] = torch.randint(0, cfg.num_levels, (NUM_ENVS,), device="cuda")
     terrain._refresh_courses()
-    geom_xpos = torch.zeros(NUM_ENVS, 30, 3, device="cuda")
-    terrain._box_ids = torch.arange(2 * cfg.window_columns, dtype=torch.int32, device="cuda")
-    terrain._geom_xpos = geom_xpos
+    geom_xpos, geom_size = attach_pool(terrain, 30, torch.arange(2 * cfg.window_columns))
     points = torch.zeros(NUM_ENVS, 50, 2, device="cuda")
 
     def block() -> torch.Tensor:
@@ -168,9 +176,10 @@ def test_kernels_on_cuda_match_the_reference_eagerly_and_inside_a_captured_graph
             assert torch.equal(heights, reference_heights(terrain, points))
             base = torch.cat([points[:, 0], torch.ones(NUM_ENVS, 1, device="cuda")], dim=1)
             c = terrain.cfg
-            expected = reference.box_positions(
+            expected, sizes = reference.box_positions(
                 terrain.columns, base, c.window_columns, c.courses.column_length, c.window_behind, c.half_width,
                 c.box_half_height, PARKED_Z, c.seam_overlap,
             )  # fmt: skip
             assert torch.equal(geom_xpos[:, : 2 * c.window_columns], expected)
+            assert torch.equal(geom_size[:, : 2 * c.window_columns], sizes)
         assert graph.captured

@@ -157,15 +157,16 @@ class Simulation:
         """Give each world its own copy of these model fields (domain randomisation); (N, ...) torch views.
 
         MuJoCo Warp indexes a model field by world modulo its leading size, so a field widened to num_envs
-        rows is read per world. Call before set_substeps(): the captured graphs keep the arrays they saw.
+        rows is read per world. Widen before set_substeps(): the captured graphs keep the arrays they saw (a
+        field already widened can be asked for at any time).
         """
-        if self._graph is not None:
-            raise RuntimeError("per_world_model_fields() must come before set_substeps() captures the physics")
         views = {}
         for name in names:
             array = getattr(self.model, name)
             shared = wp.to_torch(array)
             if shared.shape[0] != self.num_envs:
+                if self._graph is not None:
+                    raise RuntimeError("per_world_model_fields() must widen a field before set_substeps() captures")
                 widened = shared[:1].expand(self.num_envs, *shared.shape[1:]).clone()
                 array = wp.from_torch(widened, dtype=array.dtype)
                 setattr(self.model, name, array)

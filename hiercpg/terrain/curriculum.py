@@ -47,10 +47,12 @@ class CurriculumTerrainCfg:
     half_width: float = 2.0
     """Lateral half-width of the walkway [m]; each column is two boxes, one per side of the centre line."""
     seam_overlap: float = 0.05
-    """How far each side's box reaches past the centre line under the other's [m]. Two boxes flush side by side
-    trap a foot on their shared face: once it sinks below the top, the side faces are the nearest and push it
-    from both sides, so nothing holds it up (feet and calves stuck 2-6 cm deep on the centre line); overlapped,
-    the top is the nearest face. Where the two tops differ (uneven ground) the higher one covers the overlap."""
+    """How far a box reaches under its neighbour across a seam [m]. Two flush boxes trap a foot on their shared
+    face: once it sinks below the top, the side faces are the nearest and push it from both sides, so nothing
+    holds it up (feet and calves stuck 2-6 cm deep on the seam); overlapped, the top is the nearest face. Each
+    side's box reaches this far past the centre line under the other's (where the two tops differ, uneven
+    ground, the higher one covers the band), and along x under a touching neighbour column at least as high
+    (inside it: the terrain's shape is unchanged; reference.box_reach)."""
     box_half_height: float = 1.0
     pit_depth: float = 1.0
     """Height reported below the previous column's top where there is no box (gaps, off the walkway)."""
@@ -114,6 +116,7 @@ class CurriculumTerrain:
         self.env_origins_w[:, 0] = 0.5
         self._box_ids: torch.Tensor | None = None
         self._geom_xpos: torch.Tensor | None = None
+        self._geom_size: torch.Tensor | None = None
 
     def _type_pattern(self, num_types: int) -> torch.Tensor:
         """Each type's index repeated by its share: env i is on type pattern[i % len(pattern)]."""
@@ -124,10 +127,14 @@ class CurriculumTerrain:
         return torch.repeat_interleave(types, torch.tensor(shares, device=self.device))
 
     # --------------------------------------------------------------------------------- model
+    per_world_model_fields = ("geom_size",)
+    """Model fields each world needs its own copy of: each box's length follows the column it is on."""
+
     def add_to_spec(self, spec: mujoco.MjSpec) -> None:
-        """The box pool: 2 x window_columns static boxes (terrain: contype 1, conaffinity 0, group 0)."""
+        """The box pool: 2 x window_columns static boxes (terrain: contype 1, conaffinity 0, group 0), sized for
+        the longest reach (the broadphase bounds them by this size; place_boxes sets each world's own)."""
         c = self.cfg
-        size = [c.courses.column_length / 2, (c.half_width + c.seam_overlap) / 2, c.box_half_height]
+        size = [c.courses.column_length / 2 + c.seam_overlap, (c.half_width + c.seam_overlap) / 2, c.box_half_height]
         for k in range(2 * c.window_columns):
             spec.worldbody.add_geom(
                 name=f"terrain_box_{k}",
@@ -141,14 +148,16 @@ class CurriculumTerrain:
                 rgba=[0.62, 0.56, 0.46, 1.0] if k % 2 else [0.55, 0.5, 0.42, 1.0],
             )
 
-    def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor) -> None:
-        """Remember the pool's geom ids and the per-world geom_xpos view to write into."""
+    def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor, fields: dict[str, torch.Tensor]) -> None:
+        """Remember the pool's geom ids and the per-world geom_xpos and geom_size views (N, ngeom, 3) to write
+        into (fields: per_world_model_fields by name)."""
         ids = [
             mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_GEOM, f"terrain_box_{k}")
             for k in range(2 * self.cfg.window_columns)
         ]
         self._box_ids = torch.tensor(ids, dtype=torch.int32, device=self.device)
         self._geom_xpos = geom_xpos
+        self._geom_size = fields["geom_size"]
 
     # ------------------------------------------------------------------------------ geometry
     def _course_ids_of(self, types: torch.Tensor, levels: torch.Tensor, variants: torch.Tensor) -> torch.Tensor:
@@ -178,10 +187,16 @@ class CurriculumTerrain:
         return kernels.scan_heights(self._bank_flat, self.course_ids, qpos, points_b, self._height_geometry)
 
     def place_boxes(self, base_pos_w: torch.Tensor) -> None:
-        """Move each world's box pool onto the window of its course around its robot (one kernel, no host
-        sync; hiercpg.terrain.reference.box_positions is the same in plain torch)."""
+        """Move and size each world's box pool onto the window of its course around its robot (one kernel, no
+        host sync; hiercpg.terrain.reference.box_positions is the same in plain torch)."""
         kernels.place_boxes(
-            self._bank_flat, self.course_ids, base_pos_w, self._box_ids, self._geom_xpos, self._box_geometry
+            self._bank_flat,
+            self.course_ids,
+            base_pos_w,
+            self._box_ids,
+            self._geom_xpos,
+            self._geom_size,
+            self._box_geometry,
         )
 
     # ----------------------------------------------------------------------------- curriculum

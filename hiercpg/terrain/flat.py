@@ -54,7 +54,10 @@ class FlatTerrain:
             material="floor_grid",
         )
 
-    def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor) -> None:
+    per_world_model_fields: tuple[str, ...] = ()
+    """Flat ground needs no model field per world."""
+
+    def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor, fields: dict[str, torch.Tensor]) -> None:
         """Nothing moves on flat ground."""
 
     def heights(self, points_xy: torch.Tensor) -> torch.Tensor:

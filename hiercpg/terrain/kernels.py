@@ -16,6 +16,7 @@ import torch
 import warp as wp
 
 from hiercpg.sim.torch_ops import launch
+from hiercpg.terrain.reference import TOUCH
 
 # Forward-only kernels (nothing differentiates through them): no adjoint code, about half the compile.
 wp.set_module_options({"enable_backward": False})
@@ -124,6 +125,28 @@ def _scan_kernel(
     heights[env, p] = _height_at(bank, course_ids[env], wx, wy, length, half_width, pit_depth, overlap)
 
 
+@wp.func
+def _reach(
+    bank: wp.array3d(dtype=float), course: int, column: int, side: int, length: float, overlap: float
+) -> wp.vec2:
+    """How far the box of one column side reaches back and forward under its neighbours [m]: up to `overlap`
+    under a touching neighbour at least as high (inside it, so the union of the boxes is unchanged), not into
+    a gap and not over lower ground."""
+    start = bank[course, column, 0]
+    top = bank[course, column, 1 + side]
+    back = float(0.0)  # noqa: UP018 (warp: a dynamic variable, reassigned below)
+    forward = float(0.0)  # noqa: UP018
+    if column > 0:
+        previous = bank[course, column - 1, 0]
+        if previous + length >= start - TOUCH and bank[course, column - 1, 1 + side] >= top:
+            back = wp.clamp(start - previous, 0.0, overlap)
+    if column + 1 < bank.shape[1]:
+        following = bank[course, column + 1, 0]
+        if following <= start + length + TOUCH and bank[course, column + 1, 1 + side] >= top:
+            forward = wp.clamp(following - start, 0.0, overlap)
+    return wp.vec2(back, forward)
+
+
 @wp.kernel
 def _place_boxes_kernel(
     bank: wp.array3d(dtype=float),
@@ -137,6 +160,7 @@ def _place_boxes_kernel(
     parked_z: float,
     overlap: float,
     geom_xpos: wp.array3d(dtype=float),
+    geom_size: wp.array3d(dtype=float),
 ):
     env, slot = wp.tid()
     window = box_ids.shape[0] // 2
@@ -145,17 +169,22 @@ def _place_boxes_kernel(
     column = wp.min(first + slot, bank.shape[1] - 1)
     start = bank[course, column, 0]
     valid = start < _BIG  # padding columns start at +inf: park their boxes
-    cx = float(0.0)  # noqa: UP018 (warp: a dynamic variable, reassigned below)
-    if valid:
-        cx = start + 0.5 * length
     for side in range(2):
         geom = box_ids[slot + side * window]
-        geom_xpos[env, geom, 0] = cx
-        geom_xpos[env, geom, 1] = 0.5 * (half_width - overlap) * (1.0 - 2.0 * float(side))
+        cx = float(0.0)  # noqa: UP018 (warp: a dynamic variable, reassigned below)
+        half_length = 0.5 * length
         z = parked_z
         if valid:
+            reach = _reach(bank, course, column, side, length, overlap)
+            cx = start + 0.5 * (length + reach[1] - reach[0])
+            half_length = 0.5 * (length + reach[0] + reach[1])
             z = bank[course, column, 1 + side] - box_half_height
+        geom_xpos[env, geom, 0] = cx
+        geom_xpos[env, geom, 1] = 0.5 * (half_width - overlap) * (1.0 - 2.0 * float(side))
         geom_xpos[env, geom, 2] = z
+        geom_size[env, geom, 0] = half_length
+        geom_size[env, geom, 1] = 0.5 * (half_width + overlap)
+        geom_size[env, geom, 2] = box_half_height
 
 
 @torch.library.custom_op("hiercpg::course_heights", mutates_args=())
@@ -196,18 +225,20 @@ def _(bank: torch.Tensor, course_ids: torch.Tensor, qpos: torch.Tensor, points_b
     return qpos.new_empty(qpos.shape[0], points_b.shape[0])
 
 
-@torch.library.custom_op("hiercpg::place_boxes", mutates_args=("geom_xpos",))
+@torch.library.custom_op("hiercpg::place_boxes", mutates_args=("geom_xpos", "geom_size"))
 def place_boxes(
     bank: torch.Tensor,
     course_ids: torch.Tensor,
     base_pos_w: torch.Tensor,
     box_ids: torch.Tensor,
     geom_xpos: torch.Tensor,
+    geom_size: torch.Tensor,
     geometry: list[float],
 ) -> None:
-    """Write each env's box pool into geom_xpos (N, ngeom, 3): box_ids (2W,) int32, left halves first.
+    """Write each env's box pool into geom_xpos and geom_size (N, ngeom, 3): box_ids (2W,) int32, left halves
+    first.
 
     geometry: [column_length, window_behind, half_width, box_half_height, parked_z, seam_overlap].
     """
-    inputs = [bank, course_ids, base_pos_w.float().contiguous(), box_ids, *geometry, geom_xpos]
+    inputs = [bank, course_ids, base_pos_w.float().contiguous(), box_ids, *geometry, geom_xpos, geom_size]
     launch(_place_boxes_kernel, (base_pos_w.shape[0], box_ids.shape[0] // 2), inputs, base_pos_w.device)
