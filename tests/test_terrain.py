@@ -72,7 +72,7 @@ def assert_heights_match_ray_casts(terrain, num_envs: int, base_x: list[float], 
     ids = [model.geom(f"terrain_box_{k}").id for k in range(2 * terrain.cfg.window_columns)]
     geom_xpos = torch.zeros(num_envs, model.ngeom, 3)
     geom_size = torch.from_numpy(model.geom_size).float().expand(num_envs, -1, -1).clone()
-    terrain.bind(model, geom_xpos, {"geom_size": geom_size})
+    terrain.bind(model, geom_xpos, lambda names: {"geom_size": geom_size})
     rng = np.random.default_rng(seed)
     c = terrain.cfg
     ahead = (c.window_columns - 1) * c.courses.column_length - c.window_behind

@@ -72,8 +72,7 @@ class LeggedEnv(VecEnv):
         self.terrain = self._make_terrain()
         self.sim = Simulation(self._build_model(), self.num_envs, device, cfg.sim, KERNEL_MODULES)
         check_joint_order(self.sim.mj_model)
-        terrain_fields = self.sim.per_world_model_fields(self.terrain.per_world_model_fields)
-        self.terrain.bind(self.sim.mj_model, self.sim.geom_xpos, terrain_fields)
+        self.terrain.bind(self.sim.mj_model, self.sim.geom_xpos, self.sim.per_world_model_fields)
         # The substep length is the compiled model's own timestep: the CPG and the physics cannot disagree.
         physics_dt = self.sim.mj_model.opt.timestep
         self.cpg = CentralPatternGenerator(self.num_envs, cfg.cpg, cfg.pd, physics_dt, cfg.decimation, device)

@@ -12,6 +12,7 @@ promotion rules are legged_gym's.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
@@ -20,6 +21,9 @@ import torch
 
 from hiercpg.terrain import kernels
 from hiercpg.terrain.courses import TERRAIN_TYPES, CourseCfg, make_course_bank
+
+PerWorldFields = Callable[[tuple[str, ...]], dict[str, torch.Tensor]]
+"""Model field names -> per-world (N, ...) views of them (hiercpg.sim.Simulation.per_world_model_fields)."""
 
 PARKED_Z = -100.0
 """Where unused boxes wait, far below everything."""
@@ -148,16 +152,16 @@ class CurriculumTerrain:
                 rgba=[0.62, 0.56, 0.46, 1.0] if k % 2 else [0.55, 0.5, 0.42, 1.0],
             )
 
-    def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor, fields: dict[str, torch.Tensor]) -> None:
+    def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor, per_world: PerWorldFields) -> None:
         """Remember the pool's geom ids and the per-world geom_xpos and geom_size views (N, ngeom, 3) to write
-        into (fields: per_world_model_fields by name)."""
+        into; per_world(names) gives each world its own copy of model fields (Simulation.per_world_model_fields)."""
         ids = [
             mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_GEOM, f"terrain_box_{k}")
             for k in range(2 * self.cfg.window_columns)
         ]
         self._box_ids = torch.tensor(ids, dtype=torch.int32, device=self.device)
         self._geom_xpos = geom_xpos
-        self._geom_size = fields["geom_size"]
+        self._geom_size = per_world(self.per_world_model_fields)["geom_size"]
 
     # ------------------------------------------------------------------------------ geometry
     def _course_ids_of(self, types: torch.Tensor, levels: torch.Tensor, variants: torch.Tensor) -> torch.Tensor:

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import torch
+
+if TYPE_CHECKING:
+    from hiercpg.terrain.curriculum import PerWorldFields
 
 
 @dataclass(frozen=True)
@@ -57,7 +61,7 @@ class FlatTerrain:
     per_world_model_fields: tuple[str, ...] = ()
     """Flat ground needs no model field per world."""
 
-    def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor, fields: dict[str, torch.Tensor]) -> None:
+    def bind(self, mj_model: mujoco.MjModel, geom_xpos: torch.Tensor, per_world: PerWorldFields) -> None:
         """Nothing moves on flat ground."""
 
     def heights(self, points_xy: torch.Tensor) -> torch.Tensor:
