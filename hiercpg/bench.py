@@ -86,9 +86,9 @@ def bench_raw(env, steps: int, on_terrain: bool = False) -> dict:
         env.terrain.place_boxes(env.sim.qpos[:, 0:3])
         sim.qpos[:] = env.sim.qpos
         sim.geom_xpos[:] = env.sim.geom_xpos
-        fields = env.terrain.per_world_model_fields
-        for name, view in sim.per_world_model_fields(fields).items():
-            view[:] = env.sim.per_world_model_fields(fields)[name]
+        env_views = env.sim.per_world_model_fields(env.terrain.per_world_model_fields)  # the boxes' lengths
+        for name, view in sim.per_world_model_fields(tuple(env_views)).items():
+            view[:] = env_views[name]
     else:
         sim.qpos[:, 2] = cfg.init_state.base_height
         sim.qpos[:, 7:] = env.default_joint_pos

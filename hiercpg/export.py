@@ -61,7 +61,7 @@ def export(
 ) -> Path:
     """Write controller.pt, controller.onnx, weights.pt and metadata.json; returns the folder."""
     from hiercpg.eval import task_policy
-    from hiercpg.rl.policy import save_actor
+    from hiercpg.rl.policy import actor_record
     from hiercpg.rl.runner import output_dir, training_record
     from hiercpg.sim import resolve_device
     from hiercpg.tasks import get_task
@@ -86,18 +86,20 @@ def export(
     weights = {head.weights_key: _cpu_state(actors[head.name]) for head in env.heads}
     save_atomic(weights, out_dir / "weights.pt")
     write_metadata(out_dir / "metadata.json", controller_spec(task.name, env, task.make_train_cfg().with_plain_actor()))
+    actor_file = None
     if actor_out is not None:
         actor_out.parent.mkdir(parents=True, exist_ok=True)
         contract, training = env.policy_contract(), training_record(Path(checkpoint))
-        save_actor(actor, actor_out, task.name, env.num_obs, env.num_actions, contract, training)
+        actor_file = actor_record(actor, task.name, env.num_obs, env.num_actions, contract, training)
+        save_atomic(actor_file, actor_out)
     if critic_out is not None:
         critic_out.parent.mkdir(parents=True, exist_ok=True)
         saved = {"critic_state_dict": critic, "infos": {"task": task.name, "source": str(checkpoint)}}
         env_state = load_tensors(checkpoint, "cpu").get("env_state")
         if env_state:  # the curriculum's levels, for train.py --curriculum_checkpoint
             saved["env_state"] = env_state
-        if actor_out is not None and critic_out.resolve() == actor_out.resolve():
-            saved = {**saved, **load_tensors(actor_out, "cpu")}  # one file: the actor's infos, its critic, levels
+        if actor_file is not None and critic_out.resolve() == actor_out.resolve():
+            saved = {**saved, **actor_file}  # one file: the actor's infos, its critic, levels
         save_atomic(saved, critic_out)
     print(f"export: {checkpoint} -> {out_dir} (controller.pt, controller.onnx, weights.pt, metadata.json)")
     return out_dir

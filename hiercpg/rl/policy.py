@@ -56,6 +56,21 @@ def load_actor(
     return actor
 
 
+def actor_record(
+    actor: MLPModel,
+    task: str,
+    num_obs: int,
+    num_actions: int,
+    contract: dict | None = None,
+    training: dict | None = None,
+) -> dict:
+    """What an actor file holds: the actor (weights + observation normaliser) and its infos; `training` says how
+    it was trained where that is more than its task's recipe (runner.training_record)."""
+    state = {k: v.detach().cpu() for k, v in actor.state_dict().items()}
+    info = {"task": task, "num_obs": num_obs, "num_actions": num_actions, "contract": contract, "training": training}
+    return {"actor_state_dict": state, "infos": info}
+
+
 def save_actor(
     actor: MLPModel,
     path: str | Path,
@@ -65,11 +80,8 @@ def save_actor(
     contract: dict | None = None,
     training: dict | None = None,
 ) -> None:
-    """Write only the actor (weights + observation normaliser), a small file for play and phase 2; `training`
-    says how it was trained where that is more than its task's recipe (runner.training_record)."""
-    state = {k: v.detach().cpu() for k, v in actor.state_dict().items()}
-    info = {"task": task, "num_obs": num_obs, "num_actions": num_actions, "contract": contract, "training": training}
-    save_atomic({"actor_state_dict": state, "infos": info}, path)
+    """Write only the actor (actor_record), a small file for play and phase 2."""
+    save_atomic(actor_record(actor, task, num_obs, num_actions, contract, training), path)
 
 
 @torch.inference_mode()
